@@ -148,6 +148,9 @@ def test_both_axes_moving_under_control_while_the_link_streams_lose_nothing(spee
             b.write(sync_write(addr, size, {i: value for i in IDS}))
             b.step(0.005)
         rounds, wrong = stream(b, STREAM_S, goal0=10**6)
+        # the speed once cruising: the stream ends ~0.15 s after the 0.1 s acceleration, in the
+        # loop's overshoot of up to ~20 % (its instant decides the reading); 0.1 s on it has settled
+        b.step(0.1)
         cps = [round(b.axis_state(k).omega_rad_s * COUNTS_PER_RAD) for k in range(len(IDS))]
         b.write(sync_write(64, 1, {i: 0 for i in IDS}))
         b.step(0.3)

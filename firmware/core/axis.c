@@ -60,8 +60,6 @@ static void axis_restart(axis_t *ax, int16_t pwm)
     vel_ramp_reset(&ax->vel_ramp, (float)ax->vel.v_q8 * (1.0f / (1L << AXIS_PID_Q)));
     pid_reset(&ax->pos_pid, 0, (int32_t)pwm * PID_ONE);
     pid_reset(&ax->vel_pid, ax->vel.v_q8, (int32_t)pwm * PID_ONE);
-    ax->trajectory_position = pos;
-    ax->trajectory_velocity_cps = 0;
     ax->overload_us = 0u;
 }
 
@@ -168,8 +166,7 @@ void axis_encoder_edge(axis_t *ax, uint8_t ab)
     qdec_edge(&ax->qdec, ab);
 }
 
-/* Moving Status (123): bit 0 in position (position modes), bit 1 profile ongoing. */
-static uint8_t axis_moving_status(const axis_t *ax)
+uint8_t axis_moving_status(const axis_t *ax)
 {
     if (!ax->torque_on)
         return 0u;
@@ -199,8 +196,6 @@ static int32_t axis_position_loop(axis_t *ax, float dt_s)
     int32_t sp = clamp_i32(qdec_delta(ax->profile.pos_counts, ax->pid_origin),
                            -(AXIS_PID_IN_MAX >> AXIS_PID_Q) + 1, (AXIS_PID_IN_MAX >> AXIS_PID_Q) - 1);
     int32_t setpoint = sp * (1L << AXIS_PID_Q) + (int32_t)(ax->profile.pos_frac >> (32 - AXIS_PID_Q));
-    ax->trajectory_position = profile_position(&ax->profile);
-    ax->trajectory_velocity_cps = q_round(ax->profile.vel_q8, 8);
     return pid_update(&ax->pos_pid, setpoint, meas * (1L << AXIS_PID_Q), dt_s);
 }
 
@@ -208,8 +203,6 @@ static int32_t axis_velocity_loop(axis_t *ax, float dt_s)
 {
     vel_ramp_set_goal(&ax->vel_ramp, (float)ax->goal_velocity_cps);
     float ref = vel_ramp_step(&ax->vel_ramp, ax->cfg.profile_acc_cps2, dt_s);
-    ax->trajectory_position = ax->present_position;
-    ax->trajectory_velocity_cps = round_to_i32(ref);
     return pid_update(&ax->vel_pid, pid_in(ref), ax->vel.v_q8, dt_s);
 }
 
@@ -217,8 +210,10 @@ static int32_t axis_velocity_loop(axis_t *ax, float dt_s)
 static void axis_check_overload(axis_t *ax, int16_t pwm)
 {
     int16_t mag = (int16_t)(pwm < 0 ? -pwm : pwm);
-    bool stalled = ax->present_velocity_cps < AXIS_STALL_CPS &&
-                   ax->present_velocity_cps > -AXIS_STALL_CPS;
+    /* |Present Velocity| < AXIS_STALL_CPS on the unrounded estimate: round(v/256) < 2048
+     * is v < 2047.5*256 (q_round rounds half away from zero) */
+    const int32_t stall_q8 = AXIS_STALL_CPS * 256L - 128;
+    bool stalled = ax->vel.v_q8 < stall_q8 && ax->vel.v_q8 > -stall_q8;
     if (ax->cfg.pwm_limit > 0 && mag >= ax->cfg.pwm_limit && stalled) {
         uint32_t t_us = ax->overload_us + ax->dt_us;
         ax->overload_us = t_us < ax->overload_us ? UINT32_MAX : t_us;
@@ -245,10 +240,7 @@ PID_OUTLINE int16_t axis_tick(axis_t *ax, float dt_s)
     ax->present_position = pos;
     if (ax->qdec.error)
         ax->hw_error |= AXIS_HW_ERR_ENCODER;
-    ax->present_velocity_cps = q_round(vel_est_update(&ax->vel, pos, dt_s), AXIS_PID_Q);
-    uint32_t speed = (uint32_t)(ax->present_velocity_cps < 0 ? -ax->present_velocity_cps
-                                                               : ax->present_velocity_cps);
-    ax->moving = speed > ax->cfg.moving_threshold_cps;
+    vel_est_update(&ax->vel, pos, dt_s);
 
     int16_t pwm = 0;
     if (ax->torque_on) {
@@ -266,11 +258,37 @@ PID_OUTLINE int16_t axis_tick(axis_t *ax, float dt_s)
             pwm = 0;
         }
     } else {
-        ax->trajectory_position = pos;
-        ax->trajectory_velocity_cps = 0;
         ax->overload_us = 0u;
     }
     ax->present_pwm = pwm;
-    ax->moving_status = axis_moving_status(ax);
     return pwm;
+}
+
+int32_t axis_present_velocity_cps(const axis_t *ax)
+{
+    return q_round(ax->vel.v_q8, AXIS_PID_Q);
+}
+
+bool axis_moving(const axis_t *ax)
+{
+    int32_t v = axis_present_velocity_cps(ax);
+    return (uint32_t)(v < 0 ? -v : v) > ax->cfg.moving_threshold_cps;
+}
+
+int32_t axis_trajectory_position(const axis_t *ax)
+{
+    if (ax->torque_on && axis_position_mode(ax->mode))
+        return profile_position(&ax->profile);
+    return ax->present_position;
+}
+
+int32_t axis_trajectory_velocity_cps(const axis_t *ax)
+{
+    if (!ax->torque_on)
+        return 0;
+    if (axis_position_mode(ax->mode))
+        return q_round(ax->profile.vel_q8, 8);
+    if (ax->mode == AXIS_MODE_VELOCITY)
+        return round_to_i32(ax->vel_ramp.vel_cps);
+    return 0;
 }

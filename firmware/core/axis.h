@@ -81,14 +81,9 @@ typedef struct axis {
     int32_t goal_position;   /* counts */
     int32_t goal_velocity_cps;
     int16_t goal_pwm;
-    /* outputs of the last tick */
+    /* outputs of the last tick (the others are derived when read: axis_present_velocity_cps ...) */
     int32_t present_position;      /* counts: consistent copy of the ISR count taken at the tick */
-    int32_t present_velocity_cps;
     int16_t present_pwm;
-    int32_t trajectory_position;   /* counts, profile output */
-    int32_t trajectory_velocity_cps;
-    bool moving;
-    uint8_t moving_status;
     uint8_t hw_error;              /* accumulates; cleared by axis_init (reboot) and axis_clear_errors */
     uint32_t overload_us;          /* time spent at the PWM limit while stalled */
     float dt_s;                    /* the last tick period and ... */
@@ -123,5 +118,18 @@ void axis_clear_errors(axis_t *ax);
 void axis_encoder_edge(axis_t *ax, uint8_t ab);
 /* Control tick: returns the PWM duty to write to the H-bridge. */
 int16_t axis_tick(axis_t *ax, float dt_s);
+
+/* Present values derived from the state the last tick left (and the goals written since), when
+ * they are read rather than on every tick: the tick computes only what control needs.
+ *   Present Velocity: the observer's estimate rounded to counts/s;
+ *   Moving: |Present Velocity| above Moving Threshold;
+ *   Moving Status (123): bit 0 in position (position modes), bit 1 profile ongoing;
+ *   Velocity / Position Trajectory: the profile (position modes) or the ramp (velocity mode)
+ *   with torque on, else the present position at rest. */
+int32_t axis_present_velocity_cps(const axis_t *ax);
+bool axis_moving(const axis_t *ax);
+uint8_t axis_moving_status(const axis_t *ax);
+int32_t axis_trajectory_position(const axis_t *ax);
+int32_t axis_trajectory_velocity_cps(const axis_t *ax);
 
 #endif

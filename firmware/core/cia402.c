@@ -299,7 +299,7 @@ uint16_t cia402_statusword(const cia402_t *d, const axis_t *ax)
             sw |= CIA402_SW_OP_MODE_12;
         break;
     case CIA402_MODE_PROFILE_VELOCITY: {
-        int32_t v = ax->present_velocity_cps;
+        int32_t v = axis_present_velocity_cps(ax);
         uint32_t speed = (uint32_t)(v < 0 ? -v : v);
         if (speed <= ax->cfg.moving_threshold_cps)
             sw |= CIA402_SW_OP_MODE_12;

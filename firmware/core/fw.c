@@ -35,18 +35,18 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
     t->image[CT_ADDR_HARDWARE_ERROR_STATUS] = ax->hw_error;
     /* Realtime Tick: ms mod 32768 */
     ct_put(t, CT_ADDR_REALTIME_TICK, CT_LEN_REALTIME_TICK, fw->time_ms & 0x7FFFu);
-    t->image[CT_ADDR_MOVING] = ax->moving ? 1u : 0u;
-    t->image[CT_ADDR_MOVING_STATUS] = ax->moving_status;
+    t->image[CT_ADDR_MOVING] = axis_moving(ax) ? 1u : 0u;
+    t->image[CT_ADDR_MOVING_STATUS] = axis_moving_status(ax);
     ct_put(t, CT_ADDR_PRESENT_PWM, CT_LEN_PRESENT_PWM, (uint32_t)(int32_t)ax->present_pwm);
     ct_put(t, CT_ADDR_PRESENT_CURRENT, CT_LEN_PRESENT_CURRENT,
            (uint32_t)(int32_t)fw->current_mA[k]);
     ct_put(t, CT_ADDR_PRESENT_VELOCITY, CT_LEN_PRESENT_VELOCITY,
-           (uint32_t)ax->present_velocity_cps);
+           (uint32_t)axis_present_velocity_cps(ax));
     ct_put(t, CT_ADDR_PRESENT_POSITION, CT_LEN_PRESENT_POSITION, (uint32_t)ax->present_position);
     ct_put(t, CT_ADDR_VELOCITY_TRAJECTORY, CT_LEN_VELOCITY_TRAJECTORY,
-           (uint32_t)ax->trajectory_velocity_cps);
+           (uint32_t)axis_trajectory_velocity_cps(ax));
     ct_put(t, CT_ADDR_POSITION_TRAJECTORY, CT_LEN_POSITION_TRAJECTORY,
-           (uint32_t)ax->trajectory_position);
+           (uint32_t)axis_trajectory_position(ax));
     ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE, fw->input_dV);
 }
 

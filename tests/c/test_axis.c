@@ -128,7 +128,7 @@ TEST(axis_torque_off_gives_zero_in_every_mode)
         axis_set_torque(&ax, false);
         CHECK_EQ_INT(run(&ax, &pl, 1), 0);
         CHECK_EQ_INT(ax.present_pwm, 0);
-        CHECK_EQ_INT(ax.moving_status, 0);
+        CHECK_EQ_INT(axis_moving_status(&ax), 0);
     }
 }
 
@@ -150,8 +150,8 @@ TEST(axis_position_mode_reaches_goal_with_factory_gains)
     }
     CHECK(peak - 2048 < 100); /* overshoot under 5 % */
     CHECK(abs(ax.present_position - 2048) <= AXIS_IN_POSITION_COUNTS);
-    CHECK(ax.moving_status & AXIS_MOVING_STATUS_IN_POSITION);
-    CHECK(!ax.moving);
+    CHECK(axis_moving_status(&ax) & AXIS_MOVING_STATUS_IN_POSITION);
+    CHECK(!axis_moving(&ax));
 }
 
 TEST(axis_position_profile_tracks_trapezoid)
@@ -161,19 +161,19 @@ TEST(axis_position_profile_tracks_trapezoid)
     profiled_axis(&ax, AXIS_MODE_POSITION, 40000, 400000);
     axis_set_goal_position(&ax, -20000); /* profile 0.5 + 0.1 s */
     run(&ax, &pl, 300);
-    CHECK(ax.moving_status & AXIS_MOVING_STATUS_PROFILE_ONGOING);
-    CHECK(ax.moving);
-    CHECK_NEAR(ax.trajectory_velocity_cps, -40000, 1);
-    CHECK(abs(ax.present_position - ax.trajectory_position) < 400); /* lag under 10 ms of travel */
-    CHECK_NEAR(ax.present_velocity_cps, -40000, 1000);
+    CHECK(axis_moving_status(&ax) & AXIS_MOVING_STATUS_PROFILE_ONGOING);
+    CHECK(axis_moving(&ax));
+    CHECK_NEAR(axis_trajectory_velocity_cps(&ax), -40000, 1);
+    CHECK(abs(ax.present_position - axis_trajectory_position(&ax)) < 400); /* lag under 10 ms of travel */
+    CHECK_NEAR(axis_present_velocity_cps(&ax), -40000, 1000);
     run(&ax, &pl, 310);
-    CHECK_EQ_INT(ax.trajectory_position, -20000);
-    CHECK(!(ax.moving_status & AXIS_MOVING_STATUS_PROFILE_ONGOING));
+    CHECK_EQ_INT(axis_trajectory_position(&ax), -20000);
+    CHECK(!(axis_moving_status(&ax) & AXIS_MOVING_STATUS_PROFILE_ONGOING));
     /* the factory Ki = 2 PWM/(count*s) has carried the cruise PWM and unwinds through an
      * overshoot of ~260 counts; inside the window 1.44 s after the start (measured) */
     run(&ax, &pl, 1000);
     CHECK(abs(ax.present_position + 20000) <= AXIS_IN_POSITION_COUNTS);
-    CHECK_EQ_INT(ax.moving_status, AXIS_MOVING_STATUS_IN_POSITION);
+    CHECK_EQ_INT(axis_moving_status(&ax), AXIS_MOVING_STATUS_IN_POSITION);
 }
 
 TEST(axis_position_goal_clamped_to_limits_extended_ignores_them)
@@ -204,7 +204,7 @@ TEST(axis_extended_position_multi_turn_across_pid_rebase)
     int32_t worst_lag = 0;
     for (int k = 0; k < 4000; k++) {
         plant_tick(&pl, &ax, axis_tick(&ax, DT));
-        int32_t lag = abs(ax.trajectory_position - ax.present_position);
+        int32_t lag = abs(axis_trajectory_position(&ax) - ax.present_position);
         worst_lag = lag > worst_lag ? lag : worst_lag;
     }
     CHECK(worst_lag < 2000);
@@ -218,12 +218,12 @@ TEST(axis_velocity_mode_reaches_goal_and_clamps_to_limit)
     profiled_axis(&ax, AXIS_MODE_VELOCITY, 0, 200000);
     axis_set_goal_velocity(&ax, 20000); /* ramp 0.1 s */
     CHECK(run(&ax, &pl, 50) > 0);
-    CHECK(ax.moving_status & AXIS_MOVING_STATUS_PROFILE_ONGOING);
-    CHECK_NEAR(ax.trajectory_velocity_cps, 10000, 300);
+    CHECK(axis_moving_status(&ax) & AXIS_MOVING_STATUS_PROFILE_ONGOING);
+    CHECK_NEAR(axis_trajectory_velocity_cps(&ax), 10000, 300);
     run(&ax, &pl, 450);
-    CHECK_NEAR(ax.present_velocity_cps, 20000, 400);
+    CHECK_NEAR(axis_present_velocity_cps(&ax), 20000, 400);
     CHECK_NEAR(pl.omega * COUNTS_PER_RAD, 20000, 400);
-    CHECK(!(ax.moving_status & AXIS_MOVING_STATUS_PROFILE_ONGOING));
+    CHECK(!(axis_moving_status(&ax) & AXIS_MOVING_STATUS_PROFILE_ONGOING));
     axis_set_goal_velocity(&ax, -1000000);
     CHECK_EQ_INT(ax.goal_velocity_cps, -ax.cfg.vel_limit_cps);
     CHECK(run(&ax, &pl, 200) < 0); /* through zero at Profile Acceleration: 0.1 s */
@@ -290,11 +290,11 @@ TEST(axis_watchdog_stop_velocity_mode_ramps_to_zero_and_ignores_goals)
     CHECK(ax.stopped);
     CHECK_EQ_INT(ax.goal_velocity_cps, 0);
     run(&ax, &pl, 100); /* 30000 at 100000/s^2: 0.3 s to stop */
-    CHECK_NEAR(ax.trajectory_velocity_cps, 20000, 200);
+    CHECK_NEAR(axis_trajectory_velocity_cps(&ax), 20000, 200);
     axis_set_goal_velocity(&ax, 30000); /* ignored while stopped */
     CHECK_EQ_INT(ax.goal_velocity_cps, 0);
     run(&ax, &pl, 400);
-    CHECK(abs(ax.present_velocity_cps) < 200);
+    CHECK(abs(axis_present_velocity_cps(&ax)) < 200);
     axis_release_stop(&ax);
     CHECK_EQ_INT(ax.goal_velocity_cps, 0); /* no old goal resumes */
     axis_set_goal_velocity(&ax, 1000);
@@ -314,7 +314,7 @@ TEST(axis_watchdog_stop_position_mode_brakes_profile_and_holds)
     axis_set_goal_position(&ax, 100000);
     CHECK_NEAR(ax.goal_position, 12000, 50);
     run(&ax, &pl, 2000);
-    CHECK_EQ_INT(ax.trajectory_position, ax.goal_position);
+    CHECK_EQ_INT(axis_trajectory_position(&ax), ax.goal_position);
     CHECK(abs(ax.present_position - ax.goal_position) <= AXIS_IN_POSITION_COUNTS);
 }
 
@@ -427,11 +427,11 @@ TEST(axis_moving_flag_follows_threshold)
     factory_axis(&ax, AXIS_MODE_VELOCITY);
     axis_set_torque(&ax, true);
     run(&ax, &pl, 100);
-    CHECK(!ax.moving);
+    CHECK(!axis_moving(&ax));
     axis_set_goal_velocity(&ax, 60); /* below the factory threshold of 80 */
     run(&ax, &pl, 1500);
-    CHECK(!ax.moving);
+    CHECK(!axis_moving(&ax));
     axis_set_goal_velocity(&ax, 400);
     run(&ax, &pl, 500);
-    CHECK(ax.moving);
+    CHECK(axis_moving(&ax));
 }

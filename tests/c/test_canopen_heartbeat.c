@@ -186,7 +186,7 @@ TEST(canopen_heartbeat_fault_reaction_brakes_then_torque_off)
     CHECK(ax->stopped);
     CHECK(ax->torque_on);
     CHECK_EQ_INT(coc_statusword(&fw, 1) & 0x4F, 0x0F); /* FAULT REACTION ACTIVE */
-    int32_t v0 = ax->trajectory_velocity_cps;
+    int32_t v0 = axis_trajectory_velocity_cps(ax);
     CHECK(v0 > 1000); /* 100000 counts/s^2 x 21 ms */
     int32_t stop_point = ax->goal_position;
     CHECK(stop_point < 100000);
@@ -198,8 +198,9 @@ TEST(canopen_heartbeat_fault_reaction_brakes_then_torque_off)
     /* the braking time v0 / a, and the profile's last steps onto the stop point */
     double brake_ms = 1000.0 * v0 / 100000.0;
     CHECK(ms >= brake_ms && ms <= brake_ms + 4.0);
-    CHECK_EQ_INT(ax->trajectory_velocity_cps, 0);
-    CHECK_EQ_INT(ax->trajectory_position, stop_point);
+    /* torque off now: the trajectory reads the present position; the profile ended on the stop */
+    CHECK_EQ_INT(ax->profile.vel_q8, 0);
+    CHECK_EQ_INT(profile_position(&ax->profile), stop_point);
     CHECK_EQ_INT(coc_statusword(&fw, 1) & 0x4F, 0x08);
     coc_tick_ms(&fw, 1); /* the torque went off after this tick's PWM write */
     CHECK_EQ_INT(hal_test_pwm[0], 0);

@@ -127,13 +127,13 @@ TEST(cia402_quick_stop_holds_then_resumes)
     CHECK_EQ_INT(coc_sdo_write(&fw, 1, 0x607A, 0, 50000, 4), 0);
     cw(0x1F);
     coc_tick_ms(&fw, 100);
-    CHECK(fw.axis[0].trajectory_velocity_cps > 5000);
+    CHECK(axis_trajectory_velocity_cps(&fw.axis[0]) > 5000);
     cw(0x02);
     CHECK_EQ_INT(state(), SW_QSA); /* 11 */
     CHECK(fw.axis[0].torque_on);
     CHECK(fw.axis[0].stopped);
     coc_tick_ms(&fw, 200); /* 10000 counts/s at 100000 counts/s^2: stopped after 0.1 s */
-    CHECK_EQ_INT(fw.axis[0].trajectory_velocity_cps, 0);
+    CHECK_EQ_INT(axis_trajectory_velocity_cps(&fw.axis[0]), 0);
     CHECK(fw.axis[0].goal_position < 50000);
     cw(0x0F);
     CHECK_EQ_INT(state(), SW_OE); /* 16 */
@@ -283,7 +283,7 @@ TEST(cia402_modes_velocity_and_cyclic_position)
     CHECK_EQ_INT(coc_sdo_write(&fw, 1, 0x607A, 0, 1234, 4), 0);
     CHECK_EQ_INT(fw.axis[0].goal_position, 1234);
     coc_tick_ms(&fw, 1);
-    CHECK_EQ_INT(fw.axis[0].trajectory_position, 1234);
+    CHECK_EQ_INT(axis_trajectory_position(&fw.axis[0]), 1234);
     CHECK_EQ_INT(sw() & 0x1000, 0x1000);
     /* back to profile position: the profile is back */
     CHECK_EQ_INT(coc_sdo_write(&fw, 1, 0x6060, 0, 1, 1), 0);
