@@ -276,7 +276,8 @@ def test_pid_assembly_equals_the_c_form(tmp_path):
     subprocess.run(["avr-gcc", "-mmcu=atmega2560", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
                     f"-I{ROOT}/firmware/core", str(src), f"{ROOT}/firmware/core/pid.c",
                     f"{ROOT}/firmware/core/profile.c",
-                    *map(str, sorted((ROOT / "firmware" / "arduino").glob("*.S"))), "-lm",
+                    *(str(ROOT / "firmware" / "arduino" / f)
+                      for f in ("pid_mul_avr.S", "pid_step_avr.S", "profile_avr.S")), "-lm",
                     "-o", str(elf)],
                    check=True)
     with AvrBoard(axes=1, elf=elf) as board:

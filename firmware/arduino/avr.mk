@@ -62,7 +62,7 @@ $(OUT)/core.a: $(CORE_OBJ)
 $(OUT)/%.c.o: %.c $(FW_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) -c -std=c99 $(FW_WARN) $(OPT) $(DEFS) $(FW_CONFIG) $(INC_FW) $< -o $@
-$(OUT)/%.S.o: %.S
+$(OUT)/%.S.o: %.S $(FW_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) -c -x assembler-with-cpp $(DEFS) $< -o $@
 $(SKETCH_OBJ): firmware/arduino/hilbridge.ino $(FW_HDR)

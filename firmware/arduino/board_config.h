@@ -13,6 +13,14 @@
 #define FW_NO_CAN
 #endif
 
+/* qdec_read() (quadrature.h) copies the ISR's 32-bit count with interrupts off: four loads, and
+ * an edge between them would give a torn count (a carry across bytes: off by 256 or more).  In
+ * assembly, so that no header is needed here. */
+#define QDEC_ATOMIC_BEGIN()                                                                        \
+    uint8_t qdec_sreg_;                                                                            \
+    __asm__ __volatile__("in %0, __SREG__\n\tcli" : "=r"(qdec_sreg_)::"memory")
+#define QDEC_ATOMIC_END() __asm__ __volatile__("out __SREG__, %0" ::"r"(qdec_sreg_) : "memory")
+
 #if defined(__AVR_ATmega328P__)
 /* Uno, 2 KB of RAM: room for two axes, and one PID dt slot per loop (pid.h) */
 #ifndef FW_MAX_AXES

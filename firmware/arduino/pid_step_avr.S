@@ -16,6 +16,8 @@
  * avr-gcc's ABI: p in r25:r24, c in r23:r22, y in r21:r18 (e is in p->prev_err), result in
  * r25:r22.
  */
+#include "avr_fields.h"
+
 #define P_OUT_MIN 16 /* offsets in pid_ctrl_t (pid.c's pid_step_avr_layout) */
 #define P_OUT_MAX 20
 #define P_I_MIN 24
@@ -31,62 +33,6 @@
 #define C_DG 3
 #define C_IG 6
 
-/* the field at Y+f into r_a..r_d, or r_a..r_d into it */
-.macro LD4 a, b, c, d, f
-    ldd \a, Y + \f
-    ldd \b, Y + \f + 1
-    ldd \c, Y + \f + 2
-    ldd \d, Y + \f + 3
-.endm
-.macro ST4 f, a, b, c, d
-    std Y + \f, \a
-    std Y + \f + 1, \b
-    std Y + \f + 2, \c
-    std Y + \f + 3, \d
-.endm
-/* flags of r_a..r_d - field (cp), or field - r_a..r_d (rcp) */
-.macro CP4 a, b, c, d, f
-    ldd r0, Y + \f
-    cp \a, r0
-    ldd r0, Y + \f + 1
-    cpc \b, r0
-    ldd r0, Y + \f + 2
-    cpc \c, r0
-    ldd r0, Y + \f + 3
-    cpc \d, r0
-.endm
-.macro RCP4 a, b, c, d, f
-    ldd r0, Y + \f
-    cp r0, \a
-    ldd r0, Y + \f + 1
-    cpc r0, \b
-    ldd r0, Y + \f + 2
-    cpc r0, \c
-    ldd r0, Y + \f + 3
-    cpc r0, \d
-.endm
-/* r_a..r_d += field (add) or -= field (sub) */
-.macro ADD4 a, b, c, d, f
-    ldd r0, Y + \f
-    add \a, r0
-    ldd r0, Y + \f + 1
-    adc \b, r0
-    ldd r0, Y + \f + 2
-    adc \c, r0
-    ldd r0, Y + \f + 3
-    adc \d, r0
-.endm
-.macro SUB4 a, b, c, d, f
-    ldd r0, Y + \f
-    sub \a, r0
-    ldd r0, Y + \f + 1
-    sbc \b, r0
-    ldd r0, Y + \f + 2
-    sbc \c, r0
-    ldd r0, Y + \f + 3
-    sbc \d, r0
-.endm
-
     .text
     .global pid_step
     .type pid_step, @function
@@ -100,25 +46,25 @@ pid_step:
     ldd r24, Y + P_HAS_PREV
     tst r24
     brne 1f
-    ST4 P_DERIV, r1, r1, r1, r1 ; no y[k-1]: no rate to differentiate
+    ST32 Y, P_DERIV, r1, r1, r1, r1 ; no y[k-1]: no rate to differentiate
     ldi r24, 1
     std Y + P_HAS_PREV, r24
-    ST4 P_PREV_MEAS, r18, r19, r20, r21
+    ST32 Y, P_PREV_MEAS, r18, r19, r20, r21
     rjmp 3f
 
 1:  movw r22, r18              ; dy = y - y[k-1]; y[k-1] = y
     movw r24, r20
-    SUB4 r22, r23, r24, r25, P_PREV_MEAS
-    ST4 P_PREV_MEAS, r18, r19, r20, r21
+    SUB32 r22, r23, r24, r25, Y, P_PREV_MEAS
+    ST32 Y, P_PREV_MEAS, r18, r19, r20, r21
     movw r20, r12
     subi r20, lo8(-C_DG)
     sbci r21, hi8(-C_DG)
     call pid_mul
-    ST4 P_OUT, r22, r23, r24, r25 ; dg = Kd/(Tf + dt)*dy, for now
-    LD4 r22, r23, r24, r25, P_DERIV
+    ST32 Y, P_OUT, r22, r23, r24, r25 ; dg = Kd/(Tf + dt)*dy, for now
+    LD32 r22, r23, r24, r25, Y, P_DERIV
     movw r20, r12              ; + C_POLE
     call pid_mul
-    SUB4 r22, r23, r24, r25, P_OUT ; a*D[k-1] - dg (each within +-2^28)
+    SUB32 r22, r23, r24, r25, Y, P_OUT ; a*D[k-1] - dg (each within +-2^28)
     cpi r22, 1                 ; > 2^28?
     cpc r23, r1
     cpc r24, r1
@@ -140,28 +86,28 @@ pid_step:
     ldi r23, 0
     ldi r24, 0
     ldi r25, 0xF0
-2:  ST4 P_DERIV, r22, r23, r24, r25
+2:  ST32 Y, P_DERIV, r22, r23, r24, r25
 
-3:  LD4 r22, r23, r24, r25, P_PREV_ERR
+3:  LD32 r22, r23, r24, r25, Y, P_PREV_ERR
     movw r20, r12
     subi r20, lo8(-C_IG)
     sbci r21, hi8(-C_IG)
     call pid_mul
-    ST4 P_OUT, r22, r23, r24, r25 ; di = Ki*dt*e, for now
-    LD4 r22, r23, r24, r25, P_PREV_ERR
+    ST32 Y, P_OUT, r22, r23, r24, r25 ; di = Ki*dt*e, for now
+    LD32 r22, r23, r24, r25, Y, P_PREV_ERR
     movw r20, r28
     subi r20, lo8(-P_C_KP)
     sbci r21, hi8(-P_C_KP)
     call pid_mul               ; Kp*e
-    ADD4 r22, r23, r24, r25, P_INTEG ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
-    ADD4 r22, r23, r24, r25, P_DERIV
-    LD4 r26, r27, r30, r31, P_OUT
+    ADD32 r22, r23, r24, r25, Y, P_INTEG ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
+    ADD32 r22, r23, r24, r25, Y, P_DERIV
+    LD32 r26, r27, r30, r31, Y, P_OUT
     add r26, r22               ; u* = u_hold + di in r31:r30:r27:r26
     adc r27, r23
     adc r30, r24
     adc r31, r25
     ldd r18, Y + P_PREV_ERR + 3 ; e's sign
-    RCP4 r26, r27, r30, r31, P_OUT_MAX
+    RCP32 r26, r27, r30, r31, Y, P_OUT_MAX
     brge 4f                    ; u* <= out_max
     sbrc r18, 7
     rjmp 4f
@@ -173,7 +119,7 @@ pid_step:
     or r19, r18
     breq 4f
     rjmp .Lwindup
-4:  CP4 r26, r27, r30, r31, P_OUT_MIN
+4:  CP32 r26, r27, r30, r31, Y, P_OUT_MIN
     brge 5f                    ; u* >= out_min
     sbrc r18, 7
     rjmp .Lwindup              ; and e < 0
@@ -183,35 +129,35 @@ pid_step:
     sbc r19, r23
     sbc r20, r24
     sbc r21, r25
-    ADD4 r18, r19, r20, r21, P_INTEG
-    CP4 r18, r19, r20, r21, P_I_MIN
+    ADD32 r18, r19, r20, r21, Y, P_INTEG
+    CP32 r18, r19, r20, r21, Y, P_I_MIN
     brlt 6f
-    RCP4 r18, r19, r20, r21, P_I_MAX
+    RCP32 r18, r19, r20, r21, Y, P_I_MAX
     brge 8f                    ; inside the clamp: u* stands
-    LD4 r18, r19, r20, r21, P_I_MAX
+    LD32 r18, r19, r20, r21, Y, P_I_MAX
     rjmp 7f
-6:  LD4 r18, r19, r20, r21, P_I_MIN
+6:  LD32 r18, r19, r20, r21, Y, P_I_MIN
 7:  movw r26, r22              ; u* = Kp*e + I[k] + D[k] = u_hold - I[k-1] + I[k]
     movw r30, r24
-    SUB4 r26, r27, r30, r31, P_INTEG
+    SUB32 r26, r27, r30, r31, Y, P_INTEG
     add r26, r18
     adc r27, r19
     adc r30, r20
     adc r31, r21
-8:  ST4 P_INTEG, r18, r19, r20, r21
+8:  ST32 Y, P_INTEG, r18, r19, r20, r21
     rjmp .Lclamp
 .Lwindup:
     movw r26, r22              ; u* = u_hold, I[k] = I[k-1]
     movw r30, r24
 .Lclamp:                       ; u[k] = u* < out_min ? out_min : u* > out_max ? out_max : u*
-    CP4 r26, r27, r30, r31, P_OUT_MIN
+    CP32 r26, r27, r30, r31, Y, P_OUT_MIN
     brge 9f
-    LD4 r26, r27, r30, r31, P_OUT_MIN
+    LD32 r26, r27, r30, r31, Y, P_OUT_MIN
     rjmp 10f
-9:  RCP4 r26, r27, r30, r31, P_OUT_MAX
+9:  RCP32 r26, r27, r30, r31, Y, P_OUT_MAX
     brge 10f
-    LD4 r26, r27, r30, r31, P_OUT_MAX
-10: ST4 P_OUT, r26, r27, r30, r31
+    LD32 r26, r27, r30, r31, Y, P_OUT_MAX
+10: ST32 Y, P_OUT, r26, r27, r30, r31
     movw r22, r26
     movw r24, r30
     pop r29

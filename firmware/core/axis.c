@@ -1,5 +1,6 @@
 #include "axis.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #include "hal.h"
@@ -232,7 +233,7 @@ static void axis_set_dt(axis_t *ax, float dt_s)
     ax->dt_us = !(us > 0.0f) ? 0u : us >= 4294967296.0f ? UINT32_MAX : (uint32_t)us;
 }
 
-PID_OUTLINE int16_t axis_tick(axis_t *ax, float dt_s)
+int16_t axis_tick_c(axis_t *ax, float dt_s)
 {
     if (!pid_same_dt(dt_s, ax->dt_s))
         axis_set_dt(ax, dt_s);
@@ -263,6 +264,48 @@ PID_OUTLINE int16_t axis_tick(axis_t *ax, float dt_s)
     ax->present_pwm = pwm;
     return pwm;
 }
+
+#ifndef __AVR__
+int16_t axis_tick(axis_t *ax, float dt_s)
+{
+    return axis_tick_c(ax, dt_s);
+}
+#else
+#include "axis_avr_layout.h"
+/* axis_tick_avr.S reaches the axis at these offsets (a negative array size if one moved) */
+#define AXIS_AT(field, off) (offsetof(axis_t, field) == (off))
+#define VEL_AT(field, off) (offsetof(vel_est_t, field) == (off))
+#define PROFILE_AT(field, off) (offsetof(profile_t, field) == (off))
+#define PID_AT(field, off) (offsetof(pid_ctrl_t, field) == (off))
+typedef char axis_tick_avr_layout[
+    AXIS_AT(qdec.count, AX_QDEC_COUNT) && AXIS_AT(qdec.error, AX_QDEC_ERROR) &&
+            AXIS_AT(present_position, AX_PRESENT_POSITION) &&
+            AXIS_AT(present_pwm, AX_PRESENT_PWM) && AXIS_AT(hw_error, AX_HW_ERROR) &&
+            AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) && sizeof(axis_mode_t) == 2 &&
+            AXIS_AT(pid_origin, AX_PID_ORIGIN) && AXIS_AT(overload_us, AX_OVERLOAD_US) &&
+            AXIS_AT(dt_s, AX_DT_S) && AXIS_AT(dt_us, AX_DT_US) &&
+            AXIS_AT(cfg.pwm_limit, AX_PWM_LIMIT) && AXIS_AT(cfg.shutdown_mask, AX_SHUTDOWN_MASK) &&
+            AXIS_AT(vel, AX_VEL) && VEL_AT(x_counts, VEL_X_COUNTS) && VEL_AT(x_frac, VEL_X_FRAC) &&
+            VEL_AT(v_q8, VEL_V_Q8) && VEL_AT(dtc.slot[0].dt_s, VEL_SLOT0_DT) &&
+            VEL_AT(dtc.slot[0].c, VEL_SLOT0_C) && AXIS_AT(profile, AX_PROFILE) &&
+            PROFILE_AT(pos_counts, PR_POS_COUNTS) && PROFILE_AT(pos_frac, PR_POS_FRAC) &&
+            PROFILE_AT(vel_q8, PR_VEL_Q8) && PROFILE_AT(done, PR_DONE) &&
+            PROFILE_AT(phase, PR_PHASE) && PROFILE_AT(t_us, PR_T_US) &&
+            PROFILE_AT(t1_us, PR_T1_US) && PROFILE_AT(t2_us, PR_T2_US) &&
+            PROFILE_AT(t3_us, PR_T3_US) && PROFILE_AT(dt_us, PR_DT_US) &&
+            PROFILE_AT(inc_dt_us, PR_INC_DT_US) && PROFILE_AT(dx, PR_DX) &&
+            PROFILE_AT(ddx, PR_DDX) && PROFILE_AT(dv_q8, PR_DV_Q8) &&
+            AXIS_AT(pos_pid, AX_POS_PID) && PID_AT(out_min, PID_OUT_MIN) &&
+            PID_AT(out_max, PID_OUT_MAX) && PID_AT(i_min, PID_I_MIN) && PID_AT(i_max, PID_I_MAX) &&
+            PID_AT(integ, PID_INTEG) && PID_AT(deriv, PID_DERIV) &&
+            PID_AT(prev_meas, PID_PREV_MEAS) && PID_AT(prev_err, PID_PREV_ERR) &&
+            PID_AT(has_prev, PID_HAS_PREV) && PID_AT(out, PID_OUT) && PID_AT(c_kp, PID_C_KP) &&
+            PID_AT(dtc.slot[0].dt_s, PID_SLOT0_DT) && PID_AT(dtc.slot[0].c, PID_SLOT0_C) &&
+            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_DT == 0 && VEL_C_K1DT == 1 &&
+            VEL_C_K2DT == 2 && PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
+        ? 1
+        : -1];
+#endif
 
 int32_t axis_present_velocity_cps(const axis_t *ax)
 {

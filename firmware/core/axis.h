@@ -50,44 +50,48 @@ typedef enum {
 #define AXIS_PID_Q 8
 #define AXIS_PID_IN_MAX ((int32_t)1 << 30)
 
-/* Settings the control table feeds in, already converted from table scaling to these units. */
+/* Settings the control table feeds in, already converted from table scaling to these units.
+ * (The two the tick reads come first: see axis_t.) */
 typedef struct {
+    int16_t pwm_limit;                /* 0..HAL_PWM_MAX */
+    uint8_t shutdown_mask;            /* Hardware Error bits that switch torque off */
     float pos_kp;  /* PWM per count */
     float pos_ki;  /* PWM per count*s */
     float pos_kd;  /* PWM*s per count */
     float vel_kp;  /* PWM*s per count */
     float vel_ki;  /* PWM per count */
-    int16_t pwm_limit;                /* 0..HAL_PWM_MAX */
     int32_t vel_limit_cps;            /* counts/s */
     int32_t pos_max_counts, pos_min_counts; /* ignored in extended-position mode */
     uint32_t profile_vel_cps;         /* 0 = no velocity limit (step), as Dynamixel */
     uint32_t profile_acc_cps2;        /* 0 = no acceleration limit, as Dynamixel */
     uint32_t moving_threshold_cps;
-    uint8_t shutdown_mask;            /* Hardware Error bits that switch torque off */
 } axis_config_t;
 
+/* What the tick reads and writes on every call comes first, each part together: the AVR reaches
+ * a field at most 63 bytes past its pointer in one instruction, and the position tick's assembly
+ * (firmware/arduino/axis_tick_avr.S, offsets in axis_avr_layout.h) relies on this order. */
 typedef struct axis {
     qdec_t qdec;          /* written by the encoder ISR only */
-    vel_est_t vel;
-    profile_t profile;      /* position modes */
-    vel_ramp_t vel_ramp;    /* velocity mode */
-    pid_ctrl_t pos_pid;
-    pid_ctrl_t vel_pid;
-    int32_t pid_origin;     /* counts: the position PID's zero (see AXIS_PID_REBASE_COUNTS) */
-    axis_config_t cfg;
-    axis_mode_t mode;
-    bool torque_on;
-    bool stopped;            /* watchdog stop: hold still, refuse new goals (fw enforces refusal) */
-    int32_t goal_position;   /* counts */
-    int32_t goal_velocity_cps;
-    int16_t goal_pwm;
     /* outputs of the last tick (the others are derived when read: axis_present_velocity_cps ...) */
     int32_t present_position;      /* counts: consistent copy of the ISR count taken at the tick */
     int16_t present_pwm;
     uint8_t hw_error;              /* accumulates; cleared by axis_init (reboot) and axis_clear_errors */
+    bool torque_on;
+    axis_mode_t mode;
+    int32_t pid_origin;     /* counts: the position PID's zero (see AXIS_PID_REBASE_COUNTS) */
     uint32_t overload_us;          /* time spent at the PWM limit while stalled */
     float dt_s;                    /* the last tick period and ... */
     uint32_t dt_us;                /* ... it in whole us, converted when it changes */
+    axis_config_t cfg;
+    vel_est_t vel;
+    profile_t profile;      /* position modes */
+    pid_ctrl_t pos_pid;
+    pid_ctrl_t vel_pid;
+    vel_ramp_t vel_ramp;    /* velocity mode */
+    bool stopped;            /* watchdog stop: hold still, refuse new goals (fw enforces refusal) */
+    int32_t goal_position;   /* counts */
+    int32_t goal_velocity_cps;
+    int16_t goal_pwm;
 } axis_t;
 
 /* Reboot state: torque off, position mode, count 0 (encoder levels unknown until the first edge),
@@ -116,8 +120,12 @@ void axis_release_stop(axis_t *ax);
 void axis_clear_errors(axis_t *ax);
 /* Encoder ISR: new A/B levels (bit 1 = A, bit 0 = B). */
 void axis_encoder_edge(axis_t *ax, uint8_t ab);
-/* Control tick: returns the PWM duty to write to the H-bridge. */
+/* Control tick: returns the PWM duty to write to the H-bridge.  axis_tick_c is the C form;
+ * axis_tick is it on the host, and on the AVR firmware/arduino/axis_tick_avr.S, which does the
+ * usual tick of a position mode itself (the same state after, byte for byte) and leaves every
+ * other tick to axis_tick_c. */
 int16_t axis_tick(axis_t *ax, float dt_s);
+int16_t axis_tick_c(axis_t *ax, float dt_s);
 
 /* Present values derived from the state the last tick left (and the goals written since), when
  * they are read rather than on every tick: the tick computes only what control needs.

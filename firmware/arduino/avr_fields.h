@@ -1,0 +1,72 @@
+/* avr_fields.h -- assembler macros for the AVR routines (*.S) on 32-bit fields of a structure
+ * reached through a pointer register p (Y or Z) at displacement o (0..60): one ldd/std per byte,
+ * and compares and sums through r0, which ldd leaves the flags of the last step for. */
+#ifndef AVR_FIELDS_H
+#define AVR_FIELDS_H
+#ifdef __ASSEMBLER__
+
+/* a..d = the field; the field = a..d */
+.macro LD32 a, b, c, d, p, o
+    ldd \a, \p + \o
+    ldd \b, \p + \o + 1
+    ldd \c, \p + \o + 2
+    ldd \d, \p + \o + 3
+.endm
+.macro ST32 p, o, a, b, c, d
+    std \p + \o, \a
+    std \p + \o + 1, \b
+    std \p + \o + 2, \c
+    std \p + \o + 3, \d
+.endm
+/* the flags of a..d - field (CP32), of field - a..d (RCP32) */
+.macro CP32 a, b, c, d, p, o
+    ldd r0, \p + \o
+    cp \a, r0
+    ldd r0, \p + \o + 1
+    cpc \b, r0
+    ldd r0, \p + \o + 2
+    cpc \c, r0
+    ldd r0, \p + \o + 3
+    cpc \d, r0
+.endm
+.macro RCP32 a, b, c, d, p, o
+    ldd r0, \p + \o
+    cp r0, \a
+    ldd r0, \p + \o + 1
+    cpc r0, \b
+    ldd r0, \p + \o + 2
+    cpc r0, \c
+    ldd r0, \p + \o + 3
+    cpc r0, \d
+.endm
+/* a..d += field, a..d -= field */
+.macro ADD32 a, b, c, d, p, o
+    ldd r0, \p + \o
+    add \a, r0
+    ldd r0, \p + \o + 1
+    adc \b, r0
+    ldd r0, \p + \o + 2
+    adc \c, r0
+    ldd r0, \p + \o + 3
+    adc \d, r0
+.endm
+.macro SUB32 a, b, c, d, p, o
+    ldd r0, \p + \o
+    sub \a, r0
+    ldd r0, \p + \o + 1
+    sbc \b, r0
+    ldd r0, \p + \o + 2
+    sbc \c, r0
+    ldd r0, \p + \o + 3
+    sbc \d, r0
+.endm
+/* a..d = the constant k (a..d in r16..r31) */
+.macro LDI32 a, b, c, d, k
+    ldi \a, lo8(\k)
+    ldi \b, hi8(\k)
+    ldi \c, hlo8(\k)
+    ldi \d, hhi8(\k)
+.endm
+
+#endif
+#endif

@@ -1,0 +1,64 @@
+/* axis_avr_layout.h -- byte offsets of the axis_t fields that axis_tick_avr.S reads and writes, on
+ * the AVR (avr-gcc: 2-byte enums, no padding).  axis.c checks every one against offsetof() at
+ * compile time, so a change of axis.h that moves one fails the AVR build until this follows. */
+#ifndef AXIS_AVR_LAYOUT_H
+#define AXIS_AVR_LAYOUT_H
+
+#include "board_config.h" /* PID_DT_SLOTS: the Uno keeps one slot (the parts after vel move) */
+#ifndef PID_DT_SLOTS
+#define PID_DT_SLOTS 2 /* pid.h's default */
+#endif
+
+/* axis_t, from its start (all < 64: reached from the axis pointer in one instruction) */
+#define AX_QDEC_COUNT 0
+#define AX_QDEC_ERROR 7
+#define AX_PRESENT_POSITION 8
+#define AX_PRESENT_PWM 12
+#define AX_HW_ERROR 14
+#define AX_TORQUE_ON 15
+#define AX_MODE 16
+#define AX_PID_ORIGIN 18
+#define AX_OVERLOAD_US 22
+#define AX_DT_S 26
+#define AX_DT_US 30
+#define AX_PWM_LIMIT 34
+#define AX_SHUTDOWN_MASK 36
+/* the parts, and the fields in each, from the part's start */
+#define AX_VEL 81
+#define VEL_X_COUNTS 0
+#define VEL_X_FRAC 4
+#define VEL_V_Q8 8
+#define VEL_SLOT0_DT 20
+#define VEL_SLOT0_C 24 /* pid_coef_t[3]: dt, k1*dt, k2*dt */
+#define AX_PROFILE (AX_VEL + 20 + PID_DT_SLOTS * 13) /* + sizeof(vel_est_t) */
+#define PR_POS_COUNTS 0
+#define PR_POS_FRAC 4
+#define PR_VEL_Q8 8
+#define PR_DONE 12
+#define PR_PHASE 13
+#define PR_T_US 14
+#define PR_T1_US 18
+#define PR_T2_US 22
+#define PR_T3_US 26
+#define PR_DT_US 30
+#define PR_INC_DT_US 34
+#define PR_DX 38 /* profile_q32_t: counts, then frac */
+#define PR_DDX 46
+#define PR_DV_Q8 54
+#define AX_POS_PID (AX_PROFILE + 114) /* + sizeof(profile_t) */
+#define PID_OUT_MIN 16
+#define PID_OUT_MAX 20
+#define PID_I_MIN 24
+#define PID_I_MAX 28
+#define PID_INTEG 32
+#define PID_DERIV 36
+#define PID_PREV_MEAS 40
+#define PID_PREV_ERR 44
+#define PID_HAS_PREV 48
+#define PID_OUT 49
+#define PID_C_KP 53
+#define PID_SLOT0_DT 56
+#define PID_SLOT0_C 60 /* pid_coef_t[3]: a, Kd/(Tf + dt), Ki*dt */
+#define PID_COEF_SIZE 3
+
+#endif

@@ -1,0 +1,540 @@
+/* axis_tick_avr.S -- axis.h's axis_tick on the AVR for the usual tick of a position mode: torque
+ * on, the period of the last tick, the profile inside the phase of its increments (or done), the
+ * position PID with a previous measurement and the shaft within AXIS_PID_REBASE_COUNTS of its
+ * origin.  Any other tick is axis_tick_c's (axis.c), which this jumps to before writing anything.
+ *
+ * It does what axis_tick_c does on that path, step for step, with the same products (pid_mul) and
+ * the same PID step (pid_step, pid_step_avr.S), so the state it leaves is the same byte for byte;
+ * tests/test_avr_axis_tick.py runs both in simavr on random states and compares.  Why assembly:
+ * avr-gcc's code for the tick keeps few values in registers across the calls and reloads or
+ * spills the rest (~770 cycles a tick per axis besides the products, the PID step and the
+ * profile); here the axis pointer stays in Y, every field is one instruction from it or from a
+ * part's pointer in Z, and what lives across a call is in the call-saved registers pushed once.
+ *
+ *   profile:   t += dt; within the phase: x += dx, dx += ddx, v += dv   (profile.c profile_step)
+ *   observer:  d = count - x; e = distance to the cell [count, count + 1); x += (v + k1*e)*dt,
+ *              v += k2*e*dt                                             (velocity.c)
+ *   PID:       e = r - y; pid_step                                      (pid.c pid_update)
+ *   output:    PWM = round(u), clamped to the PWM limit; overload; shutdown  (axis.c)
+ *
+ * avr-gcc's ABI: ax in r25:r24, dt_s (float) in r23:r20, the PWM returned in r25:r24; r18..r27,
+ * r30, r31, r0 clobbered, r1 zero.
+ */
+#include "avr_fields.h"
+#include "axis_avr_layout.h"
+
+#define SREG 0x3F
+#define ERR_ENCODER 0x08
+#define ERR_OVERLOAD 0x20
+#define REBASE_COUNTS 65536      /* AXIS_PID_REBASE_COUNTS */
+#define SP_MAX 0x3FFFFF          /* (AXIS_PID_IN_MAX >> AXIS_PID_Q) - 1 */
+#define D_MAX 16384              /* VEL_EST_D_MAX_COUNTS */
+#define V_MAX 0x40000000         /* VEL_EST_V_MAX_Q8 */
+#define STALL_Q8 (2048 * 256 - 128) /* axis.c axis_check_overload */
+#define OVERLOAD_US 1000000      /* AXIS_OVERLOAD_TIME_US */
+
+/* Z = ax + off (a part of the axis) */
+.macro ZAT off
+    movw r30, r28
+    subi r30, lo8(-(\off))
+    sbci r31, hi8(-(\off))
+.endm
+/* r25:r22 = pid_mul(r25:r22, coefficient at ax + off) */
+.macro MUL off
+    movw r20, r28
+    subi r20, lo8(-(\off))
+    sbci r21, hi8(-(\off))
+    call pid_mul
+.endm
+/* the call-saved registers this uses (r5:r2 the count, then v; r8:r6 the shaft from the PID's
+ * origin; r13:r10 the profile's t, then the observer's dx; Y the axis) */
+.macro SAVE
+    push r2
+    push r3
+    push r4
+    push r5
+    push r6
+    push r7
+    push r8
+    push r10
+    push r11
+    push r12
+    push r13
+    push r28
+    push r29
+.endm
+.macro RESTORE
+    pop r29
+    pop r28
+    pop r13
+    pop r12
+    pop r11
+    pop r10
+    pop r8
+    pop r7
+    pop r6
+    pop r5
+    pop r4
+    pop r3
+    pop r2
+.endm
+
+    .text
+    .global axis_tick
+    .type axis_tick, @function
+axis_tick:
+    SAVE
+    movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
+
+    /* ---- the checks (nothing written) ---- */
+    LD32 r18, r19, r26, r27, Y, AX_DT_S   ; the period's conversions are this dt's
+    cp r18, r20
+    cpc r19, r21
+    cpc r26, r22
+    cpc r27, r23
+    brne .Lslow
+    ldd r18, Y + AX_TORQUE_ON
+    tst r18
+    breq .Lslow
+    ldd r18, Y + AX_MODE          ; AXIS_MODE_POSITION 3 or AXIS_MODE_EXTENDED_POSITION 4
+    ldd r19, Y + AX_MODE + 1
+    subi r18, 3
+    cpi r18, 2
+    cpc r19, r1
+    brsh .Lslow
+    ZAT AX_VEL                    ; the observer's coefficients are dt's (pid_dt_select's slot 0)
+    CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
+    brne .Lslow
+    ZAT AX_POS_PID                ; and the PID's, with a previous measurement
+    CP32 r20, r21, r22, r23, Z, PID_SLOT0_DT
+    brne .Lslow
+    ldd r18, Z + PID_HAS_PREV
+    tst r18
+    breq .Lslow
+    rjmp .Lprofile_checks
+.Lslow:
+    RESTORE
+    jmp axis_tick_c
+
+.Lprofile_checks:
+    ZAT AX_PROFILE
+    ldd r18, Z + PR_DONE
+    tst r18
+    brne .Lcount                  ; done: profile_step does nothing
+    LD32 r2, r3, r4, r5, Y, AX_DT_US
+    CP32 r2, r3, r4, r5, Z, PR_INC_DT_US ; one increment period per tick
+    brne .Lslow
+    mov r0, r2
+    or r0, r3
+    or r0, r4
+    or r0, r5
+    breq .Lslow                   ; no increments yet
+    LD32 r10, r11, r12, r13, Z, PR_T_US ; t = t_us + dt_us, not saturating
+    add r10, r2
+    adc r11, r3
+    adc r12, r4
+    adc r13, r5
+    brcs .Lslow
+    /* profile_phase(t) == phase, the nested conditions of profile.c:
+     *   1: t < t3, t < t2, t < t1;  2: t < t3, t < t2, t >= t1;  3: t < t3, t >= t2 */
+    CP32 r10, r11, r12, r13, Z, PR_T3_US
+    brsh .Lslow2
+    ldd r18, Z + PR_PHASE
+    CP32 r10, r11, r12, r13, Z, PR_T2_US
+    brlo 1f
+    cpi r18, 3
+    brne .Lslow2
+    rjmp .Lcount
+.Lslow2:
+    rjmp .Lslow                   ; (the branches below reach .Lslow through here)
+1:  CP32 r10, r11, r12, r13, Z, PR_T1_US
+    ldi r19, 1                    ; the phase t is in: 1 below t1, else 2
+    brlo 2f
+    ldi r19, 2
+2:  cp r18, r19
+    brne .Lslow2
+
+.Lcount:
+    /* count = qdec_read(); meas = count - pid_origin within the rebase distance */
+    in r0, SREG
+    cli
+    LD32 r2, r3, r4, r5, Y, AX_QDEC_COUNT
+    out SREG, r0
+    LD32 r18, r19, r26, r27, Y, AX_PID_ORIGIN
+    movw r6, r2
+    mov r8, r4
+    mov r0, r5
+    sub r6, r18
+    sbc r7, r19
+    sbc r8, r26
+    sbc r0, r27                   ; meas = r0:r8:r7:r6
+    ldi r18, lo8(REBASE_COUNTS)   ; meas > REBASE or meas < -REBASE: pid_shift (axis_tick_c)
+    cp r18, r6
+    ldi r18, hi8(REBASE_COUNTS)
+    cpc r18, r7
+    ldi r18, hlo8(REBASE_COUNTS)
+    cpc r18, r8
+    cpc r1, r0
+    brlt .Lslow2
+    ldi r18, lo8(-REBASE_COUNTS)
+    cp r6, r18
+    ldi r18, hi8(-REBASE_COUNTS)
+    cpc r7, r18
+    ldi r18, hlo8(-REBASE_COUNTS)
+    cpc r8, r18
+    ldi r18, hhi8(-REBASE_COUNTS)
+    cpc r0, r18
+    brge .Lfast                   ; |meas| <= 2^16: 24 bits hold it (r8:r7:r6)
+
+    rjmp .Lslow2
+
+.Lfast:
+    /* ---- from here on the tick is this routine's ---- */
+    ST32 Y, AX_PRESENT_POSITION, r2, r3, r4, r5
+    ldd r18, Y + AX_QDEC_ERROR
+    tst r18
+    breq 1f
+    ldd r18, Y + AX_HW_ERROR
+    ori r18, ERR_ENCODER
+    std Y + AX_HW_ERROR, r18
+1:
+    /* profile_step: dt_us stored, t advanced, the progression's next term (r13:r10 = t) */
+    ZAT AX_PROFILE
+    ldd r18, Z + PR_DONE
+    tst r18
+    brne .Lobserver
+    LD32 r18, r19, r26, r27, Y, AX_DT_US
+    ST32 Z, PR_DT_US, r18, r19, r26, r27
+    ST32 Z, PR_T_US, r10, r11, r12, r13
+    movw r24, r30
+    call profile_advance
+
+.Lobserver:
+    /* d = count - x, clamped to +-D_MAX, then d*2^16 - x_frac (r5:r2, Q16) */
+    ZAT AX_VEL
+    LD32 r18, r19, r26, r27, Z, VEL_X_COUNTS
+    sub r2, r18
+    sbc r3, r19
+    sbc r4, r26
+    sbc r5, r27
+    ldi r18, hi8(D_MAX)           ; d > D_MAX?
+    cp r1, r2
+    cpc r18, r3
+    cpc r1, r4
+    cpc r1, r5
+    brge 1f
+    ldi r18, lo8(D_MAX)
+    ldi r19, hi8(D_MAX)
+    movw r2, r18
+    rjmp 2f
+1:  ldi r18, hi8(-D_MAX)          ; d < -D_MAX?
+    cp r2, r1
+    cpc r3, r18
+    ldi r18, 0xFF
+    cpc r4, r18
+    cpc r5, r18
+    brge 2f
+    ldi r18, lo8(-D_MAX)
+    ldi r19, hi8(-D_MAX)
+    movw r2, r18
+2:  movw r4, r2                   ; d*2^16 (|d| <= 2^14: the low half of d is all of it)
+    clr r2
+    clr r3
+    LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
+    sub r2, r18
+    sbc r3, r19
+    sbc r4, r26
+    sbc r5, r27
+    /* e = d if d > 0; d + 2^16 if d < -2^16; else 0 */
+    cp r1, r2
+    cpc r1, r3
+    cpc r1, r4
+    cpc r1, r5
+    brlt 4f                       ; d > 0
+    cp r2, r1
+    cpc r3, r1
+    ldi r18, 0xFF
+    cpc r4, r18
+    cpc r5, r18
+    brge 3f                       ; d >= -2^16: inside the cell
+    inc r4                        ; + 2^16 (d < -2^16: no carry out)
+    brne 4f
+    inc r5
+    rjmp 4f
+3:  clr r2
+    clr r3
+    movw r4, r2
+4:
+    /* dx = v*dt (+ k1*e*dt), r13:r10; v + k2*e*dt onto the stack's r25:r22 below */
+    LD32 r22, r23, r24, r25, Z, VEL_V_Q8
+    MUL AX_VEL + VEL_SLOT0_C
+    movw r10, r22
+    movw r12, r24
+    mov r0, r2
+    or r0, r3
+    or r0, r4
+    or r0, r5
+    breq 5f                       ; e = 0: no pull
+    movw r22, r2
+    movw r24, r4
+    MUL AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
+    add r10, r22
+    adc r11, r23
+    adc r12, r24
+    adc r13, r25
+    movw r22, r2
+    movw r24, r4
+    MUL AX_VEL + VEL_SLOT0_C + 2 * PID_COEF_SIZE
+    rjmp 6f
+5:  clr r22                       ; v + 0
+    clr r23
+    movw r24, r22
+6:  ZAT AX_VEL
+    LD32 r18, r19, r26, r27, Z, VEL_V_Q8
+    add r22, r18
+    adc r23, r19
+    adc r24, r26
+    adc r25, r27
+    /* v = clamp(v, +-V_MAX) */
+    cp r1, r22                    ; v > V_MAX? (2^30 = 0x40000000: compare v - 1 >= 2^30)
+    cpc r1, r23
+    cpc r1, r24
+    ldi r18, 0x40
+    cpc r18, r25
+    brge 7f
+    ldi r22, 0
+    ldi r23, 0
+    ldi r24, 0
+    ldi r25, 0x40
+    rjmp 8f
+7:  cp r22, r1                    ; v < -V_MAX?
+    cpc r23, r1
+    cpc r24, r1
+    ldi r18, 0xC0
+    cpc r25, r18
+    brge 8f
+    ldi r22, 0
+    ldi r23, 0
+    ldi r24, 0
+    ldi r25, 0xC0
+8:  ST32 Z, VEL_V_Q8, r22, r23, r24, r25
+    movw r2, r22                  ; the new v, for the stall test: r5:r2 (e is spent)
+    movw r4, r24
+    /* x_frac += dx; whole counts into x_counts (towards zero) */
+    LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
+    add r18, r10
+    adc r19, r11
+    adc r26, r12
+    adc r27, r13
+    sbrc r27, 7
+    rjmp 10f
+    mov r0, r26                   ; x_frac >= 2^16?
+    or r0, r27
+    breq 12f
+    movw r22, r26                 ; whole = x_frac >> 16 (>= 0)
+    clr r24
+    clr r25
+    clr r26
+    clr r27
+    rjmp 11f
+10: ldi r20, 0xFF                 ; x_frac <= -2^16? (the upper half below 0xFFFF)
+    cpi r26, 0xFF
+    cpc r27, r20
+    brne 9f
+    mov r0, r18                   ; -2^16 itself: x_frac = 0xFFFF0000
+    or r0, r19
+    brne 12f
+9:  com r27                       ; -x_frac = ~x_frac + 1 ...
+    com r26
+    com r19
+    neg r18
+    sbci r19, -1
+    sbci r26, -1
+    sbci r27, -1
+    movw r22, r26                 ; whole = -((-x_frac) >> 16)
+    clr r24
+    clr r25
+    com r23
+    com r22
+    com r24
+    com r25
+    subi r22, -1
+    sbci r23, -1
+    sbci r24, -1
+    sbci r25, -1
+    clr r26                       ; x_frac = -((-x_frac) mod 2^16)
+    clr r27
+    com r19
+    com r18
+    com r26
+    com r27
+    subi r18, -1
+    sbci r19, -1
+    sbci r26, -1
+    sbci r27, -1
+11: ldd r0, Z + VEL_X_COUNTS
+    add r0, r22
+    std Z + VEL_X_COUNTS, r0
+    ldd r0, Z + VEL_X_COUNTS + 1
+    adc r0, r23
+    std Z + VEL_X_COUNTS + 1, r0
+    ldd r0, Z + VEL_X_COUNTS + 2
+    adc r0, r24
+    std Z + VEL_X_COUNTS + 2, r0
+    ldd r0, Z + VEL_X_COUNTS + 3
+    adc r0, r25
+    std Z + VEL_X_COUNTS + 3, r0
+12: ST32 Z, VEL_X_FRAC, r18, r19, r26, r27
+
+    /* ---- the position PID (pid_update -> pid_step_c) ---- */
+    /* setpoint = clamp(x_profile - origin, +-SP_MAX)*2^8 + pos_frac/2^24 */
+    ZAT AX_PROFILE
+    LD32 r22, r23, r24, r25, Z, PR_POS_COUNTS
+    LD32 r18, r19, r26, r27, Y, AX_PID_ORIGIN
+    sub r22, r18
+    sbc r23, r19
+    sbc r24, r26
+    sbc r25, r27
+    ldi r18, lo8(SP_MAX)          ; sp > SP_MAX?
+    ldi r19, hi8(SP_MAX)
+    ldi r26, hlo8(SP_MAX)
+    cp r18, r22
+    cpc r19, r23
+    cpc r26, r24
+    cpc r1, r25
+    brge 1f
+    movw r22, r18
+    mov r24, r26
+    rjmp 2f
+1:  LDI32 r18, r19, r26, r27, -SP_MAX ; sp < -SP_MAX?
+    cp r22, r18
+    cpc r23, r19
+    cpc r24, r26
+    cpc r25, r27
+    brge 2f
+    movw r22, r18
+    mov r24, r26
+2:  ldd r18, Z + PR_POS_FRAC + 3  ; setpoint = r24:r23:r22:r18
+    /* pid_update: prev_err = e = setpoint - y, y = meas*2^8; then pid_step (pid_step_avr.S)
+     * with the period's coefficients: u (the PID's out) in r27:r26:r19:r18 */
+    ZAT AX_POS_PID
+    sub r22, r6                   ; y's low byte is 0: e's is the setpoint's, and no borrow
+    sbc r23, r7
+    sbc r24, r8
+    ST32 Z, PID_PREV_ERR, r18, r22, r23, r24
+    movw r24, r30
+    movw r22, r30
+    subi r22, lo8(-PID_SLOT0_C)
+    sbci r23, hi8(-PID_SLOT0_C)
+    clr r18
+    mov r19, r6
+    mov r20, r7
+    mov r21, r8
+    call pid_step
+    movw r18, r22
+    movw r26, r24
+
+    /* ---- output: pwm = q_round(out, 16), clamped to +-pwm_limit ---- */
+    sbrc r27, 7
+    rjmp 8f
+    subi r19, 0x80                ; out + 2^15, then >> 16
+    sbci r26, 0xFF
+    sbci r27, 0xFF
+    movw r24, r26
+    rjmp 9f
+8:  ldi r24, 0                    ; -((2^15 - out) >> 16)
+    ldi r25, 0x80
+    sub r24, r18
+    sbc r25, r19
+    ldi r24, 0
+    ldi r25, 0
+    sbc r24, r26
+    sbc r25, r27
+    com r25
+    neg r24
+    sbci r25, -1
+9:  LD32 r22, r23, r20, r21, Y, AX_PWM_LIMIT ; r23:r22 = lim, r20 = shutdown_mask
+    movw r18, r22                 ; pwm < -lim ? -lim : (pwm > lim ? lim : pwm)
+    com r19
+    neg r18
+    sbci r19, -1
+    cp r24, r18
+    cpc r25, r19
+    brge 1f
+    movw r24, r18
+    rjmp 2f
+1:  cp r22, r24
+    cpc r23, r25
+    brge 2f
+    movw r24, r22
+2:
+    /* overload: lim > 0, |pwm| >= lim, and -STALL < v < STALL (r5:r2 = the new v) */
+    cp r1, r22
+    cpc r1, r23
+    brge .Lno_overload            ; lim <= 0
+    movw r18, r24                 ; |pwm|
+    sbrs r19, 7
+    rjmp 3f
+    com r19
+    neg r18
+    sbci r19, -1
+3:  cp r18, r22
+    cpc r19, r23
+    brlt .Lno_overload
+    ldi r18, lo8(STALL_Q8)        ; v < STALL?
+    ldi r19, hi8(STALL_Q8)
+    ldi r26, hlo8(STALL_Q8)
+    cp r2, r18
+    cpc r3, r19
+    cpc r4, r26
+    cpc r5, r1
+    brge .Lno_overload
+    LDI32 r18, r19, r26, r27, -STALL_Q8 ; v > -STALL?
+    cp r18, r2
+    cpc r19, r3
+    cpc r26, r4
+    cpc r27, r5
+    brge .Lno_overload
+    LD32 r18, r19, r26, r27, Y, AX_OVERLOAD_US ; t = overload_us + dt_us, saturated
+    LD32 r2, r3, r4, r5, Y, AX_DT_US
+    add r18, r2
+    adc r19, r3
+    adc r26, r4
+    adc r27, r5
+    brcc 4f
+    ldi r18, 0xFF
+    ldi r19, 0xFF
+    movw r26, r18
+4:  ST32 Y, AX_OVERLOAD_US, r18, r19, r26, r27
+    ldi r21, lo8(OVERLOAD_US)      ; > AXIS_OVERLOAD_TIME_US: the Overload bit
+    cp r21, r18
+    ldi r21, hi8(OVERLOAD_US)
+    cpc r21, r19
+    ldi r21, hlo8(OVERLOAD_US)
+    cpc r21, r26
+    ldi r21, hhi8(OVERLOAD_US)
+    cpc r21, r27
+    brsh .Lshutdown
+    ldd r18, Y + AX_HW_ERROR
+    ori r18, ERR_OVERLOAD
+    std Y + AX_HW_ERROR, r18
+    rjmp .Lshutdown
+.Lno_overload:
+    std Y + AX_OVERLOAD_US, r1
+    std Y + AX_OVERLOAD_US + 1, r1
+    std Y + AX_OVERLOAD_US + 2, r1
+    std Y + AX_OVERLOAD_US + 3, r1
+.Lshutdown:
+    /* a Hardware Error bit of the shutdown mask: torque off, PWM 0 */
+    ldd r18, Y + AX_HW_ERROR
+    and r18, r20                  ; r20 = shutdown_mask (loaded with the limit)
+    breq 5f
+    std Y + AX_TORQUE_ON, r1
+    clr r24
+    clr r25
+5:  std Y + AX_PRESENT_PWM, r24
+    std Y + AX_PRESENT_PWM + 1, r25
+    RESTORE
+    ret
+
+    .size axis_tick, . - axis_tick

@@ -1,0 +1,200 @@
+"""firmware/arduino/axis_tick_avr.S against axis.c's axis_tick_c, in simavr: from the same random
+axis state both leave the same state, byte for byte, and return the same PWM.
+
+The states are what a running axis can hold (a mode, torque, the period's coefficients of the
+observer and the PID, a profile inside a phase with t1 <= t2 <= t3, limits the axis sets), drawn so
+that about half take the assembly's path and the rest each of its ways out (another period, mode,
+torque off, no previous measurement, a phase ending, the shaft past the PID's rebase distance);
+within the path every branch is taken: positive and negative errors, windup, the integrator
+clamped, the output clamped, overload counting and tripping, the shutdown."""
+
+from __future__ import annotations
+
+import struct
+import subprocess
+
+from avr_support import ROOT, requires_avr
+
+pytestmark = requires_avr()
+
+N = 3000
+
+AXIS_TICK_CHECK_C = r"""
+#include <stdint.h>
+#include <string.h>
+#include "axis.h"
+
+#define N @N@u
+volatile uint32_t hb_checked, hb_bad, hb_fast, hb_done, hb_windup, hb_iclamp, hb_oclamp,
+    hb_overload, hb_tripped, hb_neg_e, hb_pull, hb_done_profile;
+volatile uint16_t hb_bad_k, hb_bad_off;
+
+static uint32_t rnd = 2024u;
+static uint32_t next(void)
+{
+    rnd = rnd * 1103515245u + 12345u;
+    return rnd ^ (rnd >> 16);
+}
+static int32_t span(uint8_t bits) /* a signed value of up to bits bits */
+{
+    return (int32_t)next() >> (31u - bits % 31u);
+}
+static uint32_t pick(uint32_t n)
+{
+    return next() % n;
+}
+
+static void random_axis(axis_t *ax, float dt)
+{
+    for (uint8_t *b = (uint8_t *)ax; b < (uint8_t *)(ax + 1); b++)
+        *b = (uint8_t)next();
+    ax->qdec.count = (int32_t)next();
+    ax->qdec.error = pick(8) == 0;
+    ax->hw_error = pick(4) == 0 ? (uint8_t)next() : 0u;
+    ax->cfg.shutdown_mask = pick(2) ? 0x34u : 0u;
+    ax->torque_on = pick(16) != 0;
+    static const axis_mode_t modes[] = {AXIS_MODE_POSITION, AXIS_MODE_EXTENDED_POSITION,
+                                        AXIS_MODE_POSITION, AXIS_MODE_VELOCITY, AXIS_MODE_PWM};
+    ax->mode = modes[pick(5)];
+    ax->dt_s = dt;
+    ax->dt_us = 1000u;
+    ax->cfg.pwm_limit = (int16_t)pick(886);
+    ax->overload_us = pick(4) == 0 ? 999000u + pick(3000) : pick(2) ? 0u : next() >> 8;
+    /* the shaft within the rebase distance of the origin, mostly */
+    int32_t meas = pick(16) == 0 ? span(24) : span(17) / 2;
+    ax->pid_origin = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)meas);
+
+    vel_est_t *v = &ax->vel;
+    v->x_counts = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
+    v->x_frac = span(16);
+    v->v_q8 = pick(8) == 0 ? span(31) : span(24);
+    v->dtc.slot[0].dt_s = pick(32) == 0 ? 0.002f : dt;
+    for (uint8_t i = 0; i < 3; i++)
+        v->dtc.slot[0].c[i] = pid_coef((float)(next() >> 8) / (float)(1L << (20u + pick(8))));
+
+    profile_t *p = &ax->profile;
+    p->done = pick(4) == 0;
+    /* the trajectory near the shaft, mostly: an error of a few counts */
+    p->pos_counts = (int32_t)((uint32_t)ax->qdec.count + (uint32_t)span(pick(4) ? 4 : 30));
+    p->vel_q8 = span(24);
+    p->t1_us = next() >> 12;
+    p->t2_us = p->t1_us + (next() >> (12 + pick(8)));
+    p->t3_us = p->t2_us + (next() >> (12 + pick(8)));
+    p->inc_dt_us = pick(16) == 0 ? 500u : 1000u;
+    uint8_t phase = (uint8_t)(1u + pick(3));
+    uint32_t lo = phase == 1 ? 0u : phase == 2 ? p->t1_us : p->t2_us;
+    uint32_t hi = phase == 1 ? p->t1_us : phase == 2 ? p->t2_us : p->t3_us;
+    p->t_us = lo + (hi > lo ? pick(hi - lo) : 0u);
+    if (pick(8) == 0)
+        p->t_us = hi - 1000u + pick(2); /* the phase ends at this tick, or one us later */
+    p->phase = pick(32) == 0 ? (uint8_t)pick(5) : phase;
+    p->dx.counts = span(6);
+    p->ddx.counts = span(1);
+    p->dv_q8 = span(14);
+
+    pid_ctrl_t *c = &ax->pos_pid;
+    int32_t lim = (int32_t)ax->cfg.pwm_limit << 16;
+    c->out_min = -lim;
+    c->out_max = lim;
+    c->i_min = -lim;
+    c->i_max = lim;
+    c->integ = pick(4) == 0 ? (pick(2) ? lim : -lim) - span(14) /* near its clamp */
+                            : (int32_t)(((int64_t)span(16) * lim) >> 15);
+    c->deriv = span(pick(2) ? 16 : 28);
+    c->prev_meas = meas * 256 - span(pick(2) ? 12 : 20);
+    c->has_prev = pick(16) != 0;
+    c->c_kp = pid_coef((float)(next() >> 8) / (float)(1L << (12u + pick(16))));
+    c->dtc.slot[0].dt_s = pick(32) == 0 ? 0.0005f : dt;
+    for (uint8_t i = 0; i < 3; i++)
+        c->dtc.slot[0].c[i] = pid_coef((float)(next() >> 8) / (float)(1L << (10u + pick(18))));
+}
+
+/* the assembly's path, as its header states it */
+static int fast(const axis_t *ax, float dt)
+{
+    const profile_t *p = &ax->profile;
+    int32_t meas = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)ax->pid_origin);
+    uint32_t t = p->t_us + 1000u;
+    uint8_t phase = t >= p->t3_us ? 4u : t >= p->t2_us ? 3u : t >= p->t1_us ? 2u : 1u;
+    return ax->torque_on &&
+           (ax->mode == AXIS_MODE_POSITION || ax->mode == AXIS_MODE_EXTENDED_POSITION) &&
+           pid_same_dt(ax->vel.dtc.slot[0].dt_s, dt) &&
+           pid_same_dt(ax->pos_pid.dtc.slot[0].dt_s, dt) &&
+           ax->pos_pid.has_prev && meas <= 65536 && meas >= -65536 &&
+           (p->done || (p->inc_dt_us == 1000u && phase == p->phase && t > p->t_us));
+}
+
+int main(void)
+{
+    const float dt = 0.001f;
+    for (uint32_t k = 0; k < N; k++) {
+        static axis_t a, b, s0;
+        random_axis(&a, dt);
+        b = s0 = a;
+        int is_fast = fast(&a, dt);
+        int16_t ua = axis_tick(&a, dt), ub = axis_tick_c(&b, dt);
+        hb_fast += (uint32_t)is_fast;
+        if (is_fast) {
+            const pid_ctrl_t *c = &a.pos_pid;
+            int at_limit = c->out == c->out_max || c->out == c->out_min;
+            hb_windup += at_limit && c->integ == s0.pos_pid.integ;
+            hb_iclamp += c->integ == c->i_max || c->integ == c->i_min;
+            hb_oclamp += at_limit;
+            hb_overload += a.overload_us != 0u;
+            hb_tripped += (s0.hw_error & 0x20u) == 0u && (a.hw_error & 0x20u) != 0u && !a.torque_on;
+            hb_neg_e += c->prev_err < 0;
+            hb_pull += a.vel.v_q8 != s0.vel.v_q8;
+            hb_done_profile += a.profile.done;
+        }
+        if (ua != ub || memcmp(&a, &b, sizeof a) != 0) {
+            hb_bad++;
+            hb_bad_k = (uint16_t)k;
+            for (uint16_t i = 0; i < sizeof a; i++)
+                if (((uint8_t *)&a)[i] != ((uint8_t *)&b)[i]) {
+                    hb_bad_off = i;
+                    break;
+                }
+        }
+        hb_checked++;
+    }
+    hb_done = 1u;
+    for (;;) {
+    }
+}
+""".replace("@N@", str(N))
+
+
+def test_axis_tick_assembly_leaves_the_state_axis_tick_c_leaves(tmp_path):
+    from sim_device.avr import AvrBoard
+
+    src = tmp_path / "axis_tick_check.c"
+    src.write_text(AXIS_TICK_CHECK_C)
+    elf = tmp_path / "axis_tick_check.elf"
+    core = ROOT / "firmware" / "core"
+    subprocess.run(["avr-gcc", "-mmcu=atmega2560", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
+                    "-include", str(ROOT / "firmware" / "arduino" / "board_config.h"),
+                    f"-I{core}", f"-I{ROOT}/firmware/hal", f"-I{ROOT}/firmware/arduino", str(src),
+                    *(str(core / f) for f in ("axis.c", "pid.c", "profile.c", "velocity.c",
+                                              "quadrature.c")),
+                    *map(str, sorted((ROOT / "firmware" / "arduino").glob("*.S"))), "-lm",
+                    "-o", str(elf)],
+                   check=True)
+    with AvrBoard(axes=1, elf=elf) as board:
+        def u32(name: str) -> int:
+            return struct.unpack("<I", board.peek(board.symbol(name), 4))[0]
+
+        for _ in range(200):
+            if u32("hb_done"):
+                break
+            board.step(0.2)
+        assert u32("hb_done") == 1 and u32("hb_checked") == N
+        bad = u32("hb_bad")
+        k, off = struct.unpack("<HH", board.peek(board.symbol("hb_bad_k"), 2)
+                               + board.peek(board.symbol("hb_bad_off"), 2))
+        assert bad == 0, f"{bad} states differ, e.g. state {k} at byte {off} of axis_t"
+        counts = {name: u32(f"hb_{name}") for name in (
+            "fast", "windup", "iclamp", "oclamp", "overload", "tripped", "neg_e", "pull",
+            "done_profile")}
+        print(counts)
+        assert 0.3 * N < counts["fast"] < 0.8 * N
+        assert all(v >= 10 for v in counts.values()), counts
