@@ -68,7 +68,9 @@ static void random_axis(axis_t *ax, float dt)
     v->x_counts = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
     v->x_frac = span(16);
     v->v_q8 = pick(8) == 0 ? span(31) : span(24);
-    v->dtc.slot[0].dt_s = pick(32) == 0 ? 0.002f : dt;
+    v->dtc.slot[0].dt_s = pick(32) == 0 ? 0.002f : dt; /* = ax->dt_s after any tick ... */
+    if (v->dtc.slot[0].dt_s != dt)
+        ax->dt_s = v->dtc.slot[0].dt_s; /* ... (the observer runs on every tick) */
     for (uint8_t i = 0; i < 3; i++)
         v->dtc.slot[0].c[i] = pid_coef((float)(next() >> 8) / (float)(1L << (20u + pick(8))));
 

@@ -60,5 +60,7 @@
 #define PID_SLOT0_DT 56
 #define PID_SLOT0_C 60 /* pid_coef_t[3]: a, Kd/(Tf + dt), Ki*dt */
 #define PID_COEF_SIZE 3
+/* sizeof(axis_t): the two PIDs (pid_ctrl_t) and the velocity ramp, stopped and the goals after */
+#define AX_SIZE (AX_POS_PID + 2 * (56 + PID_DT_SLOTS * 13) + 19)
 
 #endif

@@ -33,6 +33,7 @@
 #define STALL_Q8 (2048 * 256 - 128) /* axis.c axis_check_overload */
 #define OVERLOAD_US 1000000      /* AXIS_OVERLOAD_TIME_US */
 
+
 /* Z = ax + off (a part of the axis) */
 .macro ZAT off
     movw r30, r28
@@ -84,15 +85,48 @@
     .type axis_tick, @function
 axis_tick:
     SAVE
+    rcall .Ltick
+    RESTORE
+    ret
+
+/* void axis_tick_all(axis_t *axes, uint8_t n, float dt_s): axis_tick of each (its PWM in
+ * present_pwm), the registers saved once; r9 the axes left, r17:r14 dt */
+    .global axis_tick_all
+    .type axis_tick_all, @function
+axis_tick_all:
+    SAVE
+    push r9
+    push r14
+    push r15
+    push r16
+    push r17
+    mov r9, r22
+    movw r14, r18                 ; dt (r21:r18 here, r23:r20 for .Ltick)
+    movw r16, r20
+    tst r9
+    breq 2f
+1:  movw r20, r14
+    movw r22, r16
+    rcall .Ltick                  ; Y = this axis after
+    movw r24, r28                 ; the next
+    subi r24, lo8(-AX_SIZE)
+    sbci r25, hi8(-AX_SIZE)
+    dec r9
+    brne 1b
+2:  pop r17
+    pop r16
+    pop r15
+    pop r14
+    pop r9
+    RESTORE
+    ret
+
+/* one axis: r25:r24 ax, r23:r20 dt_s; Y = ax after; the PWM in r25:r24; r2..r8, r10..r13 and Y
+ * are the caller's to save */
+.Ltick:
     movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
 
     /* ---- the checks (nothing written) ---- */
-    LD32 r18, r19, r26, r27, Y, AX_DT_S   ; the period's conversions are this dt's
-    cp r18, r20
-    cpc r19, r21
-    cpc r26, r22
-    cpc r27, r23
-    brne .Lslow
     ldd r18, Y + AX_TORQUE_ON
     tst r18
     breq .Lslow
@@ -102,7 +136,9 @@ axis_tick:
     cpi r18, 2
     cpc r19, r1
     brsh .Lslow
-    ZAT AX_VEL                    ; the observer's coefficients are dt's (pid_dt_select's slot 0)
+    /* the observer's coefficients are dt's (pid_dt_select's slot 0): the observer runs on every
+     * tick, so this is also "the last tick's period was dt", ax->dt_s and dt_us being its */
+    ZAT AX_VEL
     CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
     brne .Lslow
     ZAT AX_POS_PID                ; and the PID's, with a previous measurement
@@ -113,8 +149,7 @@ axis_tick:
     breq .Lslow
     rjmp .Lprofile_checks
 .Lslow:
-    RESTORE
-    jmp axis_tick_c
+    jmp axis_tick_c               ; (it returns to .Ltick's caller)
 
 .Lprofile_checks:
     ZAT AX_PROFILE
@@ -534,7 +569,6 @@ axis_tick:
     clr r25
 5:  std Y + AX_PRESENT_PWM, r24
     std Y + AX_PRESENT_PWM + 1, r25
-    RESTORE
     ret
 
     .size axis_tick, . - axis_tick

@@ -24,11 +24,11 @@ fw_t hb_fw;
 #define PWM_TOP_REG ICR4
 #define PWM_TCCRA TCCR4A
 #define BOARD_AXES 3
-static volatile uint16_t *const pwm_ocr[BOARD_AXES] = {&OCR4A, &OCR4B, &OCR4C};
-static const uint8_t pwm_com[BOARD_AXES] = {_BV(COM4A1), _BV(COM4B1), _BV(COM4C1)};
-static volatile uint8_t *const dir_port[BOARD_AXES] = {&PORTA, &PORTA, &PORTA};
-static const uint8_t dir_bit[BOARD_AXES] = {_BV(PA0), _BV(PA1), _BV(PA2)};
+/* X(axis, PWM compare register, its output enable bit, DIR port, DIR bit) for each axis */
+#define BOARD_AXIS_PINS(X)                                                                         \
+    X(0, OCR4A, COM4A1, PORTA, PA0) X(1, OCR4B, COM4B1, PORTA, PA1) X(2, OCR4C, COM4C1, PORTA, PA2)
 #define CS_CHANNELS 3u   /* A0..A2: current sense of axes 1..3 */
+#define CS_DIR_PORT PORTA /* the DIR pins of those axes, all on one port */
 #define VIN_CHANNEL 3u   /* A3 */
 #define UART_RX_VECT USART0_RX_vect
 #define UART_UDRE_VECT USART0_UDRE_vect
@@ -40,10 +40,7 @@ static const uint8_t dir_bit[BOARD_AXES] = {_BV(PA0), _BV(PA1), _BV(PA2)};
 #define PWM_TOP_REG ICR1
 #define PWM_TCCRA TCCR1A
 #define BOARD_AXES 2
-static volatile uint16_t *const pwm_ocr[BOARD_AXES] = {&OCR1A, &OCR1B};
-static const uint8_t pwm_com[BOARD_AXES] = {_BV(COM1A1), _BV(COM1B1)};
-static volatile uint8_t *const dir_port[BOARD_AXES] = {&PORTD, &PORTB};
-static const uint8_t dir_bit[BOARD_AXES] = {_BV(PD7), _BV(PB0)};
+#define BOARD_AXIS_PINS(X) X(0, OCR1A, COM1A1, PORTD, PD7) X(1, OCR1B, COM1B1, PORTB, PB0)
 #define CS_CHANNELS 0u   /* no current sense wired: Present Current reads 0 */
 #define VIN_CHANNEL 4u   /* A4 */
 #define UART_RX_VECT USART_RX_vect
@@ -301,31 +298,49 @@ void hal_uart_set_baud(uint32_t baud)
 
 /* ---- PWM + direction to the H-bridge --------------------------------------------------------- */
 
+/* A case per axis with its registers as constants, not tables of their addresses: SBI/CBI on the
+ * DIR port and STS to OCR and TCCRA, where loading each pointer from RAM and storing through it
+ * cost ~30 cycles more per call (once per axis per tick). */
 void hal_pwm_write(uint8_t axis, int16_t duty)
 {
-    if (axis >= HB_AXES)
-        return;
-    uint16_t mag = duty < 0 ? (uint16_t)-duty : (uint16_t)duty;
+    bool reverse = duty < 0;
+    /* negated unsigned: -32768 is a magnitude too (full duty), not an overflow */
+    uint16_t mag = reverse ? (uint16_t)(0u - (uint16_t)duty) : (uint16_t)duty;
     if (mag > HAL_PWM_MAX)
         mag = HAL_PWM_MAX;
-    if (duty < 0)
-        *dir_port[axis] |= dir_bit[axis];
-    else
-        *dir_port[axis] &= (uint8_t)~dir_bit[axis];
-    if (mag == 0) {
-        /* compare output off: fast PWM would still give a 1-clock pulse per period at OCR = 0 */
-        PWM_TCCRA &= (uint8_t)~pwm_com[axis];
-        return;
-    }
     /* OCR + 1 = (mag * 926 + 512) >> 10 = mag - ((mag * 49 + 255) >> 9) (926 = 1024 - 2 * 49;
      * checked for every mag in 1..885): 16-bit arithmetic, ~80 cycles less than in 32 bits */
-    *pwm_ocr[axis] = (uint16_t)(mag - ((mag * ((1024u - PWM_SCALE_Q10) / 2u) + 255u) >> 9) - 1u);
-    PWM_TCCRA |= pwm_com[axis];
+    uint16_t ocr = (uint16_t)(mag - ((mag * ((1024u - PWM_SCALE_Q10) / 2u) + 255u) >> 9) - 1u);
+    switch (axis) {
+#define PWM_AXIS(K, OCR, COM, PORT, BIT)                                                           \
+    case K:                                                                                        \
+        if (K >= HB_AXES)                                                                          \
+            break;                                                                                 \
+        if (reverse)                                                                               \
+            PORT |= _BV(BIT);                                                                      \
+        else                                                                                       \
+            PORT &= (uint8_t)~_BV(BIT);                                                            \
+        if (mag == 0) {                                                                            \
+            /* output off: fast PWM would still give a 1-clock pulse per period at OCR = 0 */      \
+            PWM_TCCRA &= (uint8_t)~_BV(COM);                                                       \
+        } else {                                                                                   \
+            OCR = ocr;                                                                             \
+            PWM_TCCRA |= _BV(COM);                                                                 \
+        }                                                                                          \
+        break;
+        BOARD_AXIS_PINS(PWM_AXIS)
+#undef PWM_AXIS
+    }
 }
 
 /* ---- current and supply sense: one conversion per tick, round robin -------------------------- */
 
+#if CS_CHANNELS > 0
 static int16_t current_mA[BOARD_AXES];
+#define CS_DIR_BIT(K, OCR, COM, PORT, BIT) _BV(BIT),
+static const uint8_t cs_dir_bit[BOARD_AXES] = {BOARD_AXIS_PINS(CS_DIR_BIT)};
+#undef CS_DIR_BIT
+#endif
 static uint16_t input_dV;
 /* conversion k of a round: the supply, then the current sense channels (ADC channel = axis) */
 static uint8_t adc_step;
@@ -336,12 +351,15 @@ static void adc_start(uint8_t channel)
     ADCSRA |= _BV(ADSC);
 }
 
-/* floor(adc * k / 1024) without avr-gcc's ten-pass shift loop (~70 cycles): adc * k =
- * 4 * adc * (k >> 2) + adc * (k & 3), so the floor is floor((adc * (k >> 2) +
- * floor(adc * (k & 3) / 4)) / 256), a byte move (checked for every adc and the divisors used) */
-static uint32_t adc_scale_q10(uint16_t adc, uint32_t k)
+/* floor(adc * k / 1024), mod 65536 as the 16-bit results take it: with k64 = 64 k, that is
+ * adc * (k64 >> 16) + the upper half of adc * (k64 & 0xFFFF), a 16 x 16 multiply and no shifts
+ * of a 32-bit sum (~15 cycles less a conversion; checked against the exact floor for every adc,
+ * every k below 200 000 and k up to 2^23 in steps of 97) */
+static uint16_t adc_scale_q10(uint16_t adc, uint32_t k)
 {
-    return ((uint32_t)adc * (k >> 2) + (((uint32_t)adc * (k & 3u)) >> 2)) >> 8;
+    uint32_t k64 = k << 6;
+    return (uint16_t)((uint16_t)(adc * (uint16_t)(k64 >> 16)) +
+                      (uint16_t)(((uint32_t)adc * (uint16_t)k64) >> 16));
 }
 
 void hal_avr_sense_poll(void)
@@ -351,7 +369,7 @@ void hal_avr_sense_poll(void)
     uint16_t adc = ADC; /* 0..1023 = 0..5 V */
     if (adc_step == 0) {
         /* dV = adc * 5000 mV / 1024 * divider / 100 */
-        input_dV = (uint16_t)adc_scale_q10(adc, 50u * HB_VIN_DIVIDER);
+        input_dV = adc_scale_q10(adc, 50u * HB_VIN_DIVIDER);
     }
 #if CS_CHANNELS > 0
     else {
@@ -365,10 +383,17 @@ void hal_avr_sense_poll(void)
 
 int16_t hal_current_read_mA(uint8_t axis)
 {
+#if CS_CHANNELS > 0
     if (axis >= HB_AXES)
         return 0;
-    /* the sense output gives |I|; the bridge's direction gives the sign */
-    return (*dir_port[axis] & dir_bit[axis]) ? (int16_t)-current_mA[axis] : current_mA[axis];
+    int16_t mA = current_mA[axis];
+    /* the sense output gives |I|; the bridge's direction gives the sign: IN of the one port, not
+     * a pointer from a table, and small enough for the tick to have it inlined */
+    return (CS_DIR_PORT & cs_dir_bit[axis]) ? (int16_t)-mA : mA;
+#else
+    (void)axis;
+    return 0; /* no current sense wired */
+#endif
 }
 
 uint16_t hal_input_voltage_read_dV(void)
@@ -401,8 +426,11 @@ void hal_eeprom_write(uint16_t addr, const uint8_t *data, uint16_t len)
 void hal_avr_init(void)
 {
     /* H-bridge: DIR low, compare outputs off (pins low) until the first non-zero duty */
-    for (uint8_t k = 0; k < HB_AXES; k++)
-        *dir_port[k] &= (uint8_t)~dir_bit[k];
+#define DIR_LOW(K, OCR, COM, PORT, BIT)                                                            \
+    if (K < HB_AXES)                                                                               \
+        PORT &= (uint8_t)~_BV(BIT);
+    BOARD_AXIS_PINS(DIR_LOW)
+#undef DIR_LOW
 #if defined(__AVR_ATmega2560__)
     DDRA |= _BV(PA0) | _BV(PA1) | _BV(PA2);
     PORTH &= (uint8_t)~(_BV(PH3) | _BV(PH4) | _BV(PH5));

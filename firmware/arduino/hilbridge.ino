@@ -12,8 +12,14 @@
 #include "hal_avr.h"
 
 /* Out of line (the linker would inline both into loop()): one symbol each for a profiler, the
- * debugger and the simavr harness' cycle probes (sim_device/avr). */
-extern "C" __attribute__((noinline)) void hb_control_tick(uint8_t periods)
+ * debugger and the simavr harness' cycle probes (sim_device/avr).
+ *
+ * OS_task: the tick does not save the call-saved registers (fw_control_tick, inlined here, uses
+ * r2..r17 and Y: 18 pushes and pops, 72 cycles a tick).  That is sound because loop() calls it
+ * only through the asm statement below, which tells the compiler that every register but r1 is
+ * clobbered, so nothing of loop()'s waits in one across the call.  OS_task, not OS_main:
+ * interrupts are on while it moves SP for its frame.  used: the asm is its only reference. */
+extern "C" __attribute__((noinline, used, OS_task)) void hb_control_tick(uint8_t periods)
 {
     /* the usual tick without a float conversion and multiply (~180 cycles) */
     fw_control_tick(&hb_fw, periods == 1u ? HB_TICK_S : (float)periods * HB_TICK_S);
@@ -35,8 +41,16 @@ void setup()
 void loop()
 {
     uint8_t periods = hal_avr_ticks_take();
-    if (periods)
-        hb_control_tick(periods);
+    if (periods) {
+        register uint8_t r24 asm("r24") = periods;
+        __asm__ __volatile__("%~call hb_control_tick"
+                             : "+r"(r24)
+                             :
+                             : "r0", "r2", "r3", "r4", "r5", "r6", "r7", "r8", "r9", "r10", "r11",
+                               "r12", "r13", "r14", "r15", "r16", "r17", "r18", "r19", "r20", "r21",
+                               "r22", "r23", "r25", "r26", "r27", "r28", "r29", "r30", "r31",
+                               "memory");
+    }
     /* the bytes that arrived meanwhile; each packet is executed (and answered) as it completes */
     int16_t b;
     while ((b = hal_avr_rx_take()) >= 0)

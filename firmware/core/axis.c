@@ -270,6 +270,12 @@ int16_t axis_tick(axis_t *ax, float dt_s)
 {
     return axis_tick_c(ax, dt_s);
 }
+
+void axis_tick_all(axis_t *axes, uint8_t n, float dt_s)
+{
+    for (uint8_t k = 0; k < n; k++)
+        axis_tick(&axes[k], dt_s);
+}
 #else
 #include "axis_avr_layout.h"
 /* axis_tick_avr.S reaches the axis at these offsets (a negative array size if one moved) */
@@ -278,7 +284,7 @@ int16_t axis_tick(axis_t *ax, float dt_s)
 #define PROFILE_AT(field, off) (offsetof(profile_t, field) == (off))
 #define PID_AT(field, off) (offsetof(pid_ctrl_t, field) == (off))
 typedef char axis_tick_avr_layout[
-    AXIS_AT(qdec.count, AX_QDEC_COUNT) && AXIS_AT(qdec.error, AX_QDEC_ERROR) &&
+    sizeof(axis_t) == AX_SIZE && AXIS_AT(qdec.count, AX_QDEC_COUNT) && AXIS_AT(qdec.error, AX_QDEC_ERROR) &&
             AXIS_AT(present_position, AX_PRESENT_POSITION) &&
             AXIS_AT(present_pwm, AX_PRESENT_PWM) && AXIS_AT(hw_error, AX_HW_ERROR) &&
             AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) && sizeof(axis_mode_t) == 2 &&

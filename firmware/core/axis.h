@@ -126,6 +126,9 @@ void axis_encoder_edge(axis_t *ax, uint8_t ab);
  * other tick to axis_tick_c. */
 int16_t axis_tick(axis_t *ax, float dt_s);
 int16_t axis_tick_c(axis_t *ax, float dt_s);
+/* axis_tick of axes[0..n-1], each one's PWM left in its present_pwm (on the AVR one call: the
+ * registers are saved once for all). */
+void axis_tick_all(axis_t *axes, uint8_t n, float dt_s);
 
 /* Present values derived from the state the last tick left (and the goals written since), when
  * they are read rather than on every tick: the tick computes only what control needs.

@@ -93,6 +93,11 @@ void dxl_slave_init(dxl_slave_t *s);
 void dxl_slave_rx(dxl_slave_t *s, const dxl_device_t *dev, uint8_t byte);
 /* elapsed_ms more of link time without (or since) the last byte: abandons stale partial packets. */
 void dxl_slave_age(dxl_slave_t *s, const dxl_device_t *dev, uint16_t elapsed_ms);
+/* Is a packet partly received (something for dxl_slave_age to age)? */
+static inline bool dxl_slave_receiving(const dxl_slave_t *s)
+{
+    return s->len != 0;
+}
 /* Send one status packet (stuffed) with the given ID, error byte and parameters. */
 void dxl_send_status(uint8_t id, uint8_t error, const uint8_t *params, uint16_t n);
 

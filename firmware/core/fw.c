@@ -27,7 +27,8 @@ static void mirror_goals(fw_t *fw, uint8_t k)
 }
 
 /* Present values and axis state of the last tick (or applied write) into t, axis k's table or a
- * copy of it. */
+ * copy of it; the sensed current and supply voltage as the HAL has them now (its last
+ * conversions). */
 static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
 {
     const axis_t *ax = &fw->axis[k];
@@ -39,7 +40,7 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
     t->image[CT_ADDR_MOVING_STATUS] = axis_moving_status(ax);
     ct_put(t, CT_ADDR_PRESENT_PWM, CT_LEN_PRESENT_PWM, (uint32_t)(int32_t)ax->present_pwm);
     ct_put(t, CT_ADDR_PRESENT_CURRENT, CT_LEN_PRESENT_CURRENT,
-           (uint32_t)(int32_t)fw->current_mA[k]);
+           (uint32_t)(int32_t)hal_current_read_mA(k));
     ct_put(t, CT_ADDR_PRESENT_VELOCITY, CT_LEN_PRESENT_VELOCITY,
            (uint32_t)axis_present_velocity_cps(ax));
     ct_put(t, CT_ADDR_PRESENT_POSITION, CT_LEN_PRESENT_POSITION, (uint32_t)ax->present_position);
@@ -47,20 +48,13 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
            (uint32_t)axis_trajectory_velocity_cps(ax));
     ct_put(t, CT_ADDR_POSITION_TRAJECTORY, CT_LEN_POSITION_TRAJECTORY,
            (uint32_t)axis_trajectory_position(ax));
-    ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE, fw->input_dV);
-}
-
-/* The sensed current of axis k and the supply voltage, as the table will show them. */
-static void sense(fw_t *fw, uint8_t k)
-{
-    fw->current_mA[k] = hal_current_read_mA(k);
-    fw->input_dV = hal_input_voltage_read_dV();
+    ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE,
+           hal_input_voltage_read_dV());
 }
 
 /* Axis k's table after an applied write: its present values now. */
 static void refresh(fw_t *fw, uint8_t k)
 {
-    sense(fw, k);
     put_present(fw, k, &fw->table[k]);
 }
 
@@ -261,11 +255,13 @@ PID_COLD static void watchdog_trip(fw_t *fw, uint8_t k)
     mirror_goals(fw, k);
 }
 
-static void watchdog(fw_t *fw, uint8_t k, uint16_t elapsed_ms)
+/* Axis k's bus watchdog (t, ax, wd_ms: its table, axis and timer, walked by the caller rather
+ * than indexed: an index is a multiply by the structure's size on the AVR, per access). */
+static void watchdog(fw_t *fw, uint8_t k, const ct_t *t, const axis_t *ax, uint16_t *wd_ms,
+                     uint16_t elapsed_ms)
 {
-    uint8_t v = fw->table[k].image[CT_ADDR_BUS_WATCHDOG];
-    uint16_t *wd_ms = &fw->watchdog_ms[k];
-    if (v == 0 || v == CT_BUS_WATCHDOG_TRIPPED || !fw->axis[k].torque_on) {
+    uint8_t v = t->image[CT_ADDR_BUS_WATCHDOG];
+    if (v == 0 || v == CT_BUS_WATCHDOG_TRIPPED || !ax->torque_on) {
         *wd_ms = 0;
         return;
     }
@@ -292,16 +288,22 @@ void fw_control_tick(fw_t *fw, float dt_s)
         fw->time_us_rem = (uint16_t)(us % 1000u);
     }
     fw->time_ms = (uint16_t)(fw->time_ms + elapsed_ms);
-    fw->tick_count++;
 
-    dxl_device_t dev = device(fw);
-    dxl_slave_age(&fw->dxl, &dev, elapsed_ms);
-
-    for (uint8_t k = 0; k < fw->n_axes; k++) {
-        watchdog(fw, k, elapsed_ms);
-        hal_pwm_write(k, axis_tick(&fw->axis[k], dt_s));
-        sense(fw, k);
+    if (dxl_slave_receiving(&fw->dxl)) {
+        dxl_device_t dev = device(fw);
+        dxl_slave_age(&fw->dxl, &dev, elapsed_ms);
     }
+
+    uint8_t n = fw->n_axes;
+    const ct_t *t = fw->table;
+    const axis_t *ax = fw->axis;
+    uint16_t *wd_ms = fw->watchdog_ms;
+    for (uint8_t k = 0; k < n; k++, t++, ax++, wd_ms++)
+        watchdog(fw, k, t, ax, wd_ms, elapsed_ms);
+    axis_tick_all(fw->axis, n, dt_s);
+    ax = fw->axis;
+    for (uint8_t k = 0; k < n; k++, ax++)
+        hal_pwm_write(k, ax->present_pwm);
     fw->stale = true;
 #ifndef FW_NO_CAN
     for (uint8_t k = 0; k < fw->n_axes; k++) {

@@ -31,14 +31,11 @@ typedef struct {
     axis_t axis[FW_MAX_AXES];
     ct_t table[FW_MAX_AXES]; /* control table image per axis, see control_table.h */
     dxl_slave_t dxl;
-    uint32_t tick_count;       /* control ticks since fw_init (the firmware's only notion of time) */
     uint16_t time_ms;          /* ms since fw_init, mod 65536: Realtime Tick and the link timers */
     uint16_t time_us_rem;      /* us of tick time not yet counted into time_ms */
     float dt_s;                /* the last tick period and ... */
     uint32_t dt_us;            /* ... it in whole us (0 before the first tick) */
     uint16_t watchdog_ms[FW_MAX_AXES]; /* since the last instruction packet for that axis */
-    int16_t current_mA[FW_MAX_AXES]; /* sensed at the last tick (or applied write) ... */
-    uint16_t input_dV;                 /* ... with the supply voltage */
     bool stale; /* the tables' present values are older than the axes' (fw.c freshen) */
     uint8_t baud;              /* Baud Rate (8) code of the link, shared by all axes */
 #ifndef FW_NO_CAN

@@ -375,6 +375,16 @@ uint32_t sim_board_can_tx_dropped(const sim_board_t *b)
     return b->hal.can_tx_dropped;
 }
 
+/* fw_table_read with this board's HAL selected: the present values read the sensed current and
+ * supply voltage from it (reads only: the const is kept in effect) */
+static uint32_t table_read(const sim_board_t *b, uint8_t axis, uint16_t addr, uint8_t size)
+{
+    sim_hal_select((sim_hal_t *)&b->hal);
+    uint32_t v = fw_table_read(&b->fw, axis, addr, size);
+    sim_hal_select(NULL);
+    return v;
+}
+
 int sim_board_axis_state(const sim_board_t *b, uint32_t axis, sim_axis_state_t *out)
 {
     if (axis >= b->n_axes) {
@@ -389,11 +399,10 @@ int sim_board_axis_state(const sim_board_t *b, uint32_t axis, sim_axis_state_t *
     out->tau_load_Nm = pl->tau_load_Nm;
     out->count = pl->count;
     out->duty = b->hal.pwm[axis];
-    out->present_position = (int32_t)fw_table_read(&b->fw, (uint8_t)axis, CT_ADDR_PRESENT_POSITION,
-                                                   CT_LEN_PRESENT_POSITION);
-    out->hardware_error_status = fw_table_read(&b->fw, (uint8_t)axis,
-                                               CT_ADDR_HARDWARE_ERROR_STATUS,
-                                               CT_LEN_HARDWARE_ERROR_STATUS);
+    out->present_position = (int32_t)table_read(b, (uint8_t)axis, CT_ADDR_PRESENT_POSITION,
+                                                CT_LEN_PRESENT_POSITION);
+    out->hardware_error_status = table_read(b, (uint8_t)axis, CT_ADDR_HARDWARE_ERROR_STATUS,
+                                            CT_LEN_HARDWARE_ERROR_STATUS);
     out->edges = b->edges[axis];
     out->glitches = b->glitches[axis];
     return 0;
@@ -413,7 +422,7 @@ uint32_t sim_board_table_read(const sim_board_t *b, uint32_t axis, uint32_t addr
     if (axis >= b->n_axes) {
         return 0;
     }
-    return fw_table_read(&b->fw, (uint8_t)axis, (uint16_t)addr, (uint8_t)size);
+    return table_read(b, (uint8_t)axis, (uint16_t)addr, (uint8_t)size);
 }
 
 int sim_board_inject_encoder_glitch(sim_board_t *b, uint32_t axis)
