@@ -68,5 +68,17 @@
     ldi \d, hhi8(\k)
 .endm
 
+.macro PUSHN regs:vararg
+    .irp r, \regs
+    push \r
+    .endr
+.endm
+/* pops in the order given: list them in reverse of the pushes */
+.macro POPN regs:vararg
+    .irp r, \regs
+    pop \r
+    .endr
+.endm
+
 #endif
 #endif

@@ -47,37 +47,14 @@
     sbci r21, hi8(-(\off))
     call pid_mul
 .endm
-/* the call-saved registers this uses (r5:r2 the count, then v; r8:r6 the shaft from the PID's
- * origin; r13:r10 the profile's t, then the observer's dx; Y the axis) */
+/* the call-saved registers this uses (r5:r2 the count, then the observer's e, then the PID's;
+ * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the profile's t, then the
+ * observer's dx, then hb_pid_step's; r17:r14 hb_pid_step's pointers; Y the axis) */
 .macro SAVE
-    push r2
-    push r3
-    push r4
-    push r5
-    push r6
-    push r7
-    push r8
-    push r10
-    push r11
-    push r12
-    push r13
-    push r28
-    push r29
+    PUSHN r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 .endm
 .macro RESTORE
-    pop r29
-    pop r28
-    pop r13
-    pop r12
-    pop r11
-    pop r10
-    pop r8
-    pop r7
-    pop r6
-    pop r5
-    pop r4
-    pop r3
-    pop r2
+    POPN r29, r28, r17, r16, r15, r14, r13, r12, r11, r10, r9, r8, r7, r6, r5, r4, r3, r2
 .endm
 
     .text
@@ -90,38 +67,28 @@ axis_tick:
     ret
 
 /* void axis_tick_all(axis_t *axes, uint8_t n, float dt_s): axis_tick of each (its PWM in
- * present_pwm), the registers saved once; r9 the axes left, r17:r14 dt */
+ * present_pwm), the registers saved once */
     .global axis_tick_all
     .type axis_tick_all, @function
 axis_tick_all:
     SAVE
-    push r9
-    push r14
-    push r15
-    push r16
-    push r17
     mov r9, r22
-    movw r14, r18                 ; dt (r21:r18 here, r23:r20 for .Ltick)
-    movw r16, r20
+    movw r22, r20                 ; dt: r21:r18 here, r23:r20 for .Ltick
+    movw r20, r18
     tst r9
     breq 2f
-1:  movw r20, r14
-    movw r22, r16
-    rcall .Ltick                  ; Y = this axis after
+1:  rcall .Ltick                  ; Y = this axis after
+    dec r9
+    breq 2f
+    LD32 r20, r21, r22, r23, Y, AX_DT_S ; dt again: the axis just ticked holds it
     movw r24, r28                 ; the next
     subi r24, lo8(-AX_SIZE)
     sbci r25, hi8(-AX_SIZE)
-    dec r9
-    brne 1b
-2:  pop r17
-    pop r16
-    pop r15
-    pop r14
-    pop r9
-    RESTORE
+    rjmp 1b
+2:  RESTORE
     ret
 
-/* one axis: r25:r24 ax, r23:r20 dt_s; Y = ax after; the PWM in r25:r24; r2..r8, r10..r13 and Y
+/* one axis: r25:r24 ax, r23:r20 dt_s; Y = ax after; the PWM in r25:r24; the registers of SAVE
  * are the caller's to save */
 .Ltick:
     movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
@@ -353,8 +320,6 @@ axis_tick_all:
     ldi r24, 0
     ldi r25, 0xC0
 8:  ST32 Z, VEL_V_Q8, r22, r23, r24, r25
-    movw r2, r22                  ; the new v, for the stall test: r5:r2 (e is spent)
-    movw r4, r24
     /* x_frac += dx; whole counts into x_counts (towards zero) */
     LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
     add r18, r10
@@ -450,22 +415,28 @@ axis_tick_all:
     movw r22, r18
     mov r24, r26
 2:  ldd r18, Z + PR_POS_FRAC + 3  ; setpoint = r24:r23:r22:r18
-    /* pid_update: prev_err = e = setpoint - y, y = meas*2^8; then pid_step (pid_step_avr.S)
-     * with the period's coefficients: u (the PID's out) in r27:r26:r19:r18 */
+    /* pid_update: prev_err = e = setpoint - y, y = meas*2^8; then the step (pid_step_avr.S's
+     * hb_pid_step: p r17:r16, c r15:r14, y r21:r18, e r5:r2) with the period's coefficients;
+     * u (the PID's out) in r27:r26:r19:r18 */
     ZAT AX_POS_PID
-    sub r22, r6                   ; y's low byte is 0: e's is the setpoint's, and no borrow
-    sbc r23, r7
-    sbc r24, r8
-    ST32 Z, PID_PREV_ERR, r18, r22, r23, r24
-    movw r24, r30
-    movw r22, r30
-    subi r22, lo8(-PID_SLOT0_C)
-    sbci r23, hi8(-PID_SLOT0_C)
+    mov r2, r18                   ; y's low byte is 0: e's is the setpoint's, and no borrow
+    mov r3, r22
+    mov r4, r23
+    mov r5, r24
+    sub r3, r6
+    sbc r4, r7
+    sbc r5, r8
+    ST32 Z, PID_PREV_ERR, r2, r3, r4, r5
+    movw r16, r30
+    movw r14, r30
+    ldi r18, PID_SLOT0_C
+    add r14, r18
+    adc r15, r1
     clr r18
     mov r19, r6
     mov r20, r7
     mov r21, r8
-    call pid_step
+    call hb_pid_step
     movw r18, r22
     movw r26, r24
 
@@ -503,10 +474,12 @@ axis_tick_all:
     brge 2f
     movw r24, r22
 2:
-    /* overload: lim > 0, |pwm| >= lim, and -STALL < v < STALL (r5:r2 = the new v) */
+    /* overload: lim > 0, |pwm| >= lim, and -STALL < v < STALL */
     cp r1, r22
     cpc r1, r23
-    brge .Lno_overload            ; lim <= 0
+    brlt 5f
+    rjmp .Lno_overload            ; lim <= 0
+5:
     movw r18, r24                 ; |pwm|
     sbrs r19, 7
     rjmp 3f
@@ -516,6 +489,8 @@ axis_tick_all:
 3:  cp r18, r22
     cpc r19, r23
     brlt .Lno_overload
+    ZAT AX_VEL                    ; the new v
+    LD32 r2, r3, r4, r5, Z, VEL_V_Q8
     ldi r18, lo8(STALL_Q8)        ; v < STALL?
     ldi r19, hi8(STALL_Q8)
     ldi r26, hlo8(STALL_Q8)
