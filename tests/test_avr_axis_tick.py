@@ -93,6 +93,10 @@ static void random_axis(axis_t *ax, float dt)
     p->dx.counts = span(6);
     p->ddx.counts = span(1);
     p->dv_q8 = span(14);
+    if (p->phase == 2u) { /* cruise: profile_enter's increments of a = 0 */
+        p->ddx = (profile_q32_t){0, 0u};
+        p->dv_q8 = 0;
+    }
 
     pid_ctrl_t *c = &ax->pos_pid;
     int32_t lim = (int32_t)ax->cfg.pwm_limit << 16;

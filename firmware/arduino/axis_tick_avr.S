@@ -122,7 +122,9 @@ axis_tick_all:
     ZAT AX_PROFILE
     ldd r18, Z + PR_DONE
     tst r18
-    brne .Lcount                  ; done: profile_step does nothing
+    breq 1f
+    rjmp .Lcount                  ; done: profile_step does nothing
+1:
     LD32 r2, r3, r4, r5, Y, AX_DT_US
     CP32 r2, r3, r4, r5, Z, PR_INC_DT_US ; one increment period per tick
     brne .Lslow
@@ -137,24 +139,28 @@ axis_tick_all:
     adc r12, r4
     adc r13, r5
     brcs .Lslow
-    /* profile_phase(t) == phase, the nested conditions of profile.c:
-     *   1: t < t3, t < t2, t < t1;  2: t < t3, t < t2, t >= t1;  3: t < t3, t >= t2 */
-    CP32 r10, r11, r12, r13, Z, PR_T3_US
-    brsh .Lslow2
+    /* profile_phase(t) == phase: with t1 <= t2 <= t3 (profile_planned rounds ascending times
+     * up), phase 1 is t < t1, 2 is t1 <= t < t2, 3 is t2 <= t < t3 */
     ldd r18, Z + PR_PHASE
-    CP32 r10, r11, r12, r13, Z, PR_T2_US
-    brlo 1f
+    cpi r18, 2
+    breq 2f
     cpi r18, 3
+    breq 3f
+    cpi r18, 1
     brne .Lslow2
-    rjmp .Lcount
+    CP32 r10, r11, r12, r13, Z, PR_T1_US
+    brlo .Lcount
 .Lslow2:
-    rjmp .Lslow                   ; (the branches below reach .Lslow through here)
-1:  CP32 r10, r11, r12, r13, Z, PR_T1_US
-    ldi r19, 1                    ; the phase t is in: 1 below t1, else 2
-    brlo 2f
-    ldi r19, 2
-2:  cp r18, r19
-    brne .Lslow2
+    rjmp .Lslow                   ; (the branches around reach .Lslow through here)
+2:  CP32 r10, r11, r12, r13, Z, PR_T2_US
+    brsh .Lslow2
+    CP32 r10, r11, r12, r13, Z, PR_T1_US
+    brlo .Lslow2
+    rjmp .Lcount
+3:  CP32 r10, r11, r12, r13, Z, PR_T3_US
+    brsh .Lslow2
+    CP32 r10, r11, r12, r13, Z, PR_T2_US
+    brlo .Lslow2
 
 .Lcount:
     /* count = qdec_read(); meas = count - pid_origin within the rebase distance */
@@ -208,8 +214,46 @@ axis_tick_all:
     LD32 r18, r19, r26, r27, Y, AX_DT_US
     ST32 Z, PR_DT_US, r18, r19, r26, r27
     ST32 Z, PR_T_US, r10, r11, r12, r13
+    ldd r18, Z + PR_PHASE
+    cpi r18, 2
+    breq 1f
     movw r24, r30
     call profile_advance
+    rjmp .Lobserver
+1:  /* cruise: x += dx only.  profile_enter makes ddx and dv of phase 2 exactly 0 (a = 0:
+     * q32_from(0), q8_from(0)), so the other two sums of profile_advance change nothing */
+    ldd r18, Z + PR_DX + 4        ; the fraction ...
+    ldd r0, Z + PR_POS_FRAC
+    add r0, r18
+    std Z + PR_POS_FRAC, r0
+    ldd r18, Z + PR_DX + 5
+    ldd r0, Z + PR_POS_FRAC + 1
+    adc r0, r18
+    std Z + PR_POS_FRAC + 1, r0
+    ldd r18, Z + PR_DX + 6
+    ldd r0, Z + PR_POS_FRAC + 2
+    adc r0, r18
+    std Z + PR_POS_FRAC + 2, r0
+    ldd r18, Z + PR_DX + 7
+    ldd r0, Z + PR_POS_FRAC + 3
+    adc r0, r18
+    std Z + PR_POS_FRAC + 3, r0
+    ldd r18, Z + PR_DX            ; ... carries into the counts
+    ldd r0, Z + PR_POS_COUNTS
+    adc r0, r18
+    std Z + PR_POS_COUNTS, r0
+    ldd r18, Z + PR_DX + 1
+    ldd r0, Z + PR_POS_COUNTS + 1
+    adc r0, r18
+    std Z + PR_POS_COUNTS + 1, r0
+    ldd r18, Z + PR_DX + 2
+    ldd r0, Z + PR_POS_COUNTS + 2
+    adc r0, r18
+    std Z + PR_POS_COUNTS + 2, r0
+    ldd r18, Z + PR_DX + 3
+    ldd r0, Z + PR_POS_COUNTS + 3
+    adc r0, r18
+    std Z + PR_POS_COUNTS + 3, r0
 
 .Lobserver:
     /* d = count - x, clamped to +-D_MAX, then d*2^16 - x_frac (r5:r2, Q16) */
