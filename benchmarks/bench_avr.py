@@ -4,7 +4,9 @@ Cycle counts come from the harness' probes (sim_device/avr/harness.h): from a ro
 instruction to its return, interrupts nested in it excluded; they are exact and repeatable.  The
 tick is measured during the move of bench_board (Profile Velocity 20000 counts/s, Profile
 Acceleration 200000 counts/s^2, goals +-8192 counts alternating every 0.5 s), on the 1-axis ELF
-(make firmware-avr: hilbridge-mega-1axis.elf) and the 3-axis one; the routines of the 3-axis
+(make firmware-avr: hilbridge-mega-1axis.elf) and the 3-axis one, as cycles per control period:
+hb_control_tick's cycles over the periods it ran (a call after a late loop runs the missed ones,
+so the call maximum is of several periods); the routines of the 3-axis
 tick (TICK_ROUTINES) in the same move, each with the routines it calls.  The encoder ISR figure is
 vector to RETI plus the 5-cycle interrupt response of the ATmega2560 (datasheet 7.8); the Uno's
 (one pin-change vector for both axes) the same with the 328P's 4 cycles, both axes driven at
@@ -57,14 +59,22 @@ def _tick_cycles(elf: str, axes: int):
         _setup(board, axes)
         board.probe(0, "hb_control_tick")
         board.probe(1, BOARDS["mega"].vector_addr("INT0"))
+        late0 = _ticks_late(board)
         t0 = time.perf_counter()
         _move(board, axes, 2.0)
         wall = time.perf_counter() - t0
-        return board.probe_stats(0), board.probe_stats(1), 2.0 / wall
+        tick = board.probe_stats(0)
+        periods = tick.count + _ticks_late(board) - late0
+        return tick, tick.total / periods, board.probe_stats(1), 2.0 / wall
+
+
+def _ticks_late(board) -> int:
+    """Control periods the loop ran late (hal_avr.c): hb_control_tick ran them in a later call."""
+    return struct.unpack("<H", board.peek(board.symbol("hb_ticks_late"), 2))[0]
 
 
 # the tick's routines, one probe at a time (a probe counts the calls it makes): where its cycles go
-TICK_ROUTINES = ("axis_tick", "pid_step", "pid_mul", "profile_step", "profile_advance")
+TICK_ROUTINES = ("axis_tick_all", "hb_pid_step", "pid_mul", "profile_advance")
 
 
 def _routine_cycles(elf: str, axes: int, routine: str):
@@ -110,11 +120,11 @@ def run():
     out = []
     for chip in (BOARDS["mega-1axis"], BOARDS["mega"]):
         axes, elf = chip.axes, str(chip.elf)
-        tick, isr, rtf = _tick_cycles(elf, axes)
+        tick, per_period, isr, rtf = _tick_cycles(elf, axes)
         out += [(f"avr_tick_{axes}axis_cycles_min", tick.min, "cycles"),
-                (f"avr_tick_{axes}axis_cycles_mean", round(tick.mean), "cycles"),
-                (f"avr_tick_{axes}axis_cycles_max", tick.max, "cycles"),
-                (f"avr_tick_{axes}axis_cpu_share_1khz", round(100 * tick.mean / TICK_CYCLES, 1),
+                (f"avr_tick_{axes}axis_cycles_mean", round(per_period), "cycles"),
+                (f"avr_tick_{axes}axis_call_cycles_max", tick.max, "cycles"),
+                (f"avr_tick_{axes}axis_cpu_share_1khz", round(100 * per_period / TICK_CYCLES, 1),
                  "%"),
                 (f"avr_rtf_{axes}axis_moving", round(rtf, 2), "x")]
         if axes == 3:

@@ -194,7 +194,7 @@ ISR(PCINT1_vect, ISR_NAKED)
 /* ---- control tick ---------------------------------------------------------------------------- */
 
 static volatile uint8_t tick_pending;
-uint16_t hb_ticks_late; /* tick periods merged into a longer tick (the loop overran 1 ms) */
+uint16_t hb_ticks_late; /* tick periods run late (the loop overran 1 ms): hb_control_tick */
 
 #if defined(__AVR_ATmega2560__)
 ISR(TIMER5_COMPA_vect)
