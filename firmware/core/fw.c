@@ -85,13 +85,24 @@ static void configure_axis(fw_t *fw, uint8_t k)
 }
 
 /* Start axis k from its table, as after power-up: controller state cleared, torque off. */
+/* Axis k's Bus Watchdog (its table) into watchdog_set; its timer from 0. */
+static void watchdog_armed(fw_t *fw, uint8_t k)
+{
+    uint8_t bit = (uint8_t)(1u << k);
+    if (fw->table[k].image[CT_ADDR_BUS_WATCHDOG] != 0)
+        fw->watchdog_set |= bit;
+    else
+        fw->watchdog_set &= (uint8_t)~bit;
+    fw->watchdog_ms[k] = 0;
+}
+
 static void start_axis(fw_t *fw, uint8_t k)
 {
     axis_t *ax = &fw->axis[k];
     axis_init(ax);
     configure_axis(fw, k);
     axis_set_mode(ax, (axis_mode_t)fw->table[k].image[CT_ADDR_OPERATING_MODE]);
-    fw->watchdog_ms[k] = 0;
+    watchdog_armed(fw, k);
     mirror_goals(fw, k);
     refresh(fw, k);
 }
@@ -152,8 +163,11 @@ static void on_written(void *ctx, uint8_t k, uint16_t addr, uint16_t len)
         axis_set_torque(ax, t->image[CT_ADDR_TORQUE_ENABLE] != 0);
         goals_replaced = true;
     }
-    if (TOUCHES(BUS_WATCHDOG) && t->image[CT_ADDR_BUS_WATCHDOG] == 0 && ax->stopped)
-        axis_release_stop(ax);
+    if (TOUCHES(BUS_WATCHDOG)) {
+        watchdog_armed(fw, k);
+        if (t->image[CT_ADDR_BUS_WATCHDOG] == 0 && ax->stopped)
+            axis_release_stop(ax);
+    }
     if (TOUCHES(GOAL_PWM))
         axis_set_goal_pwm(ax, (int16_t)ct_get_s(t, CT_ADDR_GOAL_PWM, CT_LEN_GOAL_PWM));
     if (TOUCHES(GOAL_VELOCITY))
@@ -295,13 +309,15 @@ void fw_control_tick(fw_t *fw, float dt_s)
     }
 
     uint8_t n = fw->n_axes;
-    const ct_t *t = fw->table;
     const axis_t *ax = fw->axis;
-    uint16_t *wd_ms = fw->watchdog_ms;
-    for (uint8_t k = 0; k < n; k++, t++, ax++, wd_ms++)
-        watchdog(fw, k, t, ax, wd_ms, elapsed_ms);
+    if (fw->watchdog_set != 0) { /* (the others' timers are 0: watchdog_armed) */
+        const ct_t *t = fw->table;
+        uint16_t *wd_ms = fw->watchdog_ms;
+        for (uint8_t k = 0; k < n; k++, t++, ax++, wd_ms++)
+            watchdog(fw, k, t, ax, wd_ms, elapsed_ms);
+        ax = fw->axis;
+    }
     axis_tick_all(fw->axis, n, dt_s);
-    ax = fw->axis;
     for (uint8_t k = 0; k < n; k++, ax++)
         hal_pwm_write(k, ax->present_pwm);
     fw->stale = true;

@@ -36,6 +36,7 @@ typedef struct {
     float dt_s;                /* the last tick period and ... */
     uint32_t dt_us;            /* ... it in whole us (0 before the first tick) */
     uint16_t watchdog_ms[FW_MAX_AXES]; /* since the last instruction packet for that axis */
+    uint8_t watchdog_set; /* bit k: axis k's Bus Watchdog is not 0 (the tick times only those) */
     bool stale; /* the tables' present values are older than the axes' (fw.c freshen) */
     uint8_t baud;              /* Baud Rate (8) code of the link, shared by all axes */
 #ifndef FW_NO_CAN
