@@ -294,7 +294,9 @@ void fw_control_tick(fw_t *fw, float dt_s)
     }
     uint32_t us = fw->time_us_rem + fw->dt_us;
     uint16_t elapsed_ms;
-    if (us < 2000u) { /* the usual tick: no 32-bit division (~600 cycles on the AVR) */
+    if (fw->dt_us == 1000u) { /* the usual tick: a whole ms, the remainder stays */
+        elapsed_ms = 1u;
+    } else if (us < 2000u) { /* no 32-bit division (~600 cycles on the AVR) */
         elapsed_ms = us >= 1000u ? 1u : 0u;
         fw->time_us_rem = (uint16_t)(us - 1000u * elapsed_ms);
     } else {
