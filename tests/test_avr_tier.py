@@ -174,7 +174,7 @@ PID_MUL_CHECK_C = r"""
 #include "profile.h"
 
 #define N 3000u
-volatile uint32_t hb_checked, hb_bad, hb_wide, hb_done;
+volatile uint32_t hb_checked, hb_bad, hb_wide, hb_sat, hb_c_checked, hb_c_bad, hb_done;
 volatile int32_t hb_bad_x, hb_bad_got;
 volatile pid_coef_t hb_bad_c;
 volatile uint32_t hb_step_checked, hb_step_bad, hb_step_windup, hb_step_clamped;
@@ -187,35 +187,76 @@ static uint32_t next(void)
     return rnd;
 }
 
+/* pid_mul against the 64-bit product; on a coefficient pid_coef can make (m >= 2^14 but at
+ * PID_COEF_S_MAX, or 0 at s = 16), against pid_mul_c too */
+static void check_mul(int32_t x, pid_coef_t c, int of_pid_coef)
+{
+    int64_t p = (int64_t)c.m * x;
+    int64_t want = c.s >= 0 ? p >> c.s : p * ((int64_t)1 << -c.s);
+    want = want > PID_TERM_MAX ? PID_TERM_MAX : want < -PID_TERM_MAX ? -PID_TERM_MAX : want;
+    int32_t got = pid_mul(x, &c);
+    hb_wide += x < -0x800000L || x > 0x7FFFFFL;
+    hb_sat += want == PID_TERM_MAX || want == -PID_TERM_MAX;
+    if (got != (int32_t)want) {
+        hb_bad++;
+        hb_bad_x = x;
+        hb_bad_c = c;
+        hb_bad_got = got;
+    }
+    if (of_pid_coef) {
+        hb_c_bad += got != pid_mul_c(x, &c);
+        hb_c_checked++;
+    }
+}
+
 int main(void)
 {
     for (uint32_t k = 0; k < N; k++) {
-        /* every shift pid_coef makes (as tests/c/test_pid.c), x across its range */
+        /* pid_coef's coefficients at the shifts it makes (as tests/c/test_pid.c); every shift
+         * with pid_coef's m; s = 7 (mod 8) and 16 with any m; m = 2^14 at every shift */
         uint32_t r = next();
         pid_coef_t c = pid_coef((1.0f + (float)(r >> 16) / 65536.0f) *
                                 (float)((int32_t)1 << (r % 30u)) / (float)((int32_t)1 << 24));
-        if ((k & 7u) == 0u)
-            c.s = (int8_t)(2 + k % 45u); /* and each shift pid_mul_avr.S takes on, any m */
+        int of_pid_coef = k % 4u >= 2u;
+        int8_t every_s = (int8_t)((int16_t)(k / 4u % 59u) + PID_COEF_S_MIN);
+        if (k % 4u == 0u)
+            c.s = every_s;
+        else if (k % 4u == 1u)
+            c = (pid_coef_t){(int16_t)(next() & 0x7FFFu),
+                             (int8_t)(k / 4u % 6u == 5u ? 16 : 7 + 8 * (int)(k / 4u % 6u))};
+        else if (k % 4u == 2u)
+            c = (pid_coef_t){16384, every_s};
+        /* x of 8, 16, 24 or 32 bits, or of any magnitude */
         r = next();
-        int32_t x = k == 1u ? INT32_MIN : k == 2u ? INT32_MAX : (int32_t)r >> (r % 31u);
-        if (k >= 3u && k < 7u) { /* x/4: at the saturation bound and one past it */
-            static const int32_t edge[4] = {0x40000004L, 0x40000000L, -0x40000004L,
-                                            -0x40000000L};
-            c = (pid_coef_t){16384, 16};
-            x = edge[k - 3u];
-        }
-        int64_t p = (int64_t)c.m * x;
-        int64_t want = c.s >= 0 ? p >> c.s : p * ((int64_t)1 << -c.s);
-        want = want > PID_TERM_MAX ? PID_TERM_MAX : want < -PID_TERM_MAX ? -PID_TERM_MAX : want;
-        int32_t got = pid_mul(x, &c);
-        hb_wide += x != (int16_t)x;
-        if (got != (int32_t)want) {
-            hb_bad++;
-            hb_bad_x = x;
-            hb_bad_c = c;
-            hb_bad_got = got;
-        }
+        int32_t x = k % 8u < 4u ? (int32_t)r >> (24u - 8u * (k % 4u)) : (int32_t)r >> (r % 31u);
+        check_mul(x, c, of_pid_coef);
         hb_checked++;
+    }
+    /* each width's edges and the extremes at every shift; the saturation bounds, x around
+     * +-2^(28 + s) / m, at every shift where |x| < 2^31 reaches them */
+    static const int32_t edge[] = {0, 1, -1, 32767, -32768, 32768, -32769, 8388607, -8388608,
+                                   8388608, -8388609, 0x7F7F7F7FL, -0x7F7F7F80L, INT32_MAX,
+                                   INT32_MIN};
+    static const int16_t m[6] = {16384, 16385, 16383, 32767, 20589, 1};
+    for (int8_t s = PID_COEF_S_MIN; s <= PID_COEF_S_MAX; s++) {
+        check_mul(0x7FFF, (pid_coef_t){0, s}, s == 16); /* m = 0 */
+        check_mul(-0x800000L, (pid_coef_t){0, s}, s == 16);
+        for (uint8_t i = 0; i < sizeof m / sizeof m[0]; i++) {
+            pid_coef_t c = {m[i], s};
+            int of_pid_coef = c.m >= 16384 || s == PID_COEF_S_MAX;
+            for (uint8_t j = 0; j < sizeof edge / sizeof edge[0]; j++)
+                check_mul(edge[j], c, of_pid_coef);
+            if (s > 18) /* |x| < 2^31 reaches the bounds only up to here */
+                continue;
+            int64_t t = ((int64_t)1 << (28 + s)) / c.m;
+            for (int8_t d = -2; d <= 2; d++) {
+                int64_t xp = t + d, xn = -t + d;
+                if (xp <= INT32_MAX)
+                    check_mul((int32_t)xp, c, of_pid_coef);
+                if (xn >= INT32_MIN)
+                    check_mul((int32_t)xn, c, of_pid_coef);
+            }
+        }
     }
     for (uint32_t k = 0; k < N; k++) {
         /* pid_step (pid_step_avr.S) and pid_step_c from one random state: the same state after */
@@ -264,10 +305,11 @@ int main(void)
 
 
 def test_pid_assembly_equals_the_c_form(tmp_path):
-    """pid_mul_avr.S on random x and coefficients in simavr: floor(m*x / 2^s) saturated, as the
-    64-bit product gives it (pid.c's C form is held to the same in tests/c/test_pid.c);
-    pid_step_avr.S on random states leaves the state pid_step_c leaves, profile_avr.S the state
-    profile_advance_c leaves."""
+    """pid_mul_avr.S on random x and coefficients in simavr, and on each width's edges and the
+    saturation bounds at every shift: floor(m*x / 2^s) saturated, as the 64-bit product gives it
+    for any m < 2^15, and pid_mul_c's result on the coefficients pid_coef makes (pid.c's C form
+    is held to the 64-bit product in tests/c/test_pid.c); pid_step_avr.S on random states
+    leaves the state pid_step_c leaves, profile_avr.S the state profile_advance_c leaves."""
     from sim_device.avr import AvrBoard
 
     src = tmp_path / "pid_mul_check.c"
@@ -293,7 +335,8 @@ def test_pid_assembly_equals_the_c_form(tmp_path):
         assert bad == 0, (f"{bad} wrong, e.g. x={u32('hb_bad_x')}, coef bytes "
                           f"{board.peek(board.symbol('hb_bad_c'), 3).hex()}, got "
                           f"{u32('hb_bad_got')}")
-        assert u32("hb_wide") > 1000
+        assert u32("hb_c_checked") > 3000 and u32("hb_c_bad") == 0
+        assert u32("hb_wide") > 1000 and u32("hb_sat") > 1000  # beyond 24 bits; saturated
         assert u32("hb_step_checked") == 3000
         assert u32("hb_step_bad") == 0
         assert u32("hb_step_windup") > 100 and u32("hb_step_clamped") > 100  # both branches

@@ -1,19 +1,34 @@
 /* pid_mul_avr.S -- pid.h's pid_mul for the AVR: floor(m*x / 2^s) saturated to +-PID_TERM_MAX,
- * exactly as pid.c's pid_mul_c, which it leaves the shifts s < 2 to (coefficients of 2^12 and
- * more, off the defaults' range).
+ * exact for any m < 2^15 and s in [PID_COEF_S_MIN, PID_COEF_S_MAX]: so pid.c's pid_mul_c on the
+ * coefficients pid_coef makes (pid_mul_c takes m >= 2^14 where s < 16).
  *
  * Why assembly: avr-gcc builds the product from __umulhisi3-style library calls and shifts it a
  * bit per loop pass of all 32 bits, with ten registers saved around it (219 cycles a call on
- * average in the 3-axis tick, ~18 calls a tick).  Here the product is the hardware MUL's
- * partial products (8 for a 32-bit x, 4 for a 16-bit one), the shift moves whole bytes first,
- * then shifts bits: right by r = s mod 8 up to 4, else left by 8 - r and a byte down (the
- * defaults' shifts are 6, 7, 15 and 16: one or two bit steps, not seven), and only
- * call-clobbered registers are used.  tests/test_avr_tier.py runs it on random
- * inputs in the avr tier against the 64-bit product.
+ * average in the 3-axis tick, ~18 calls a tick; this 47, benchmarks/bench_avr.py).  Here the
+ * product is the hardware MUL's partial products, and only call-clobbered registers are used
+ * (callers keep values in the call-saved ones across calls).
+ *
+ * Why these paths: at the defaults (1 kHz tick) s is 7, 15 or 16 and x fits in 16 or 24 bits,
+ * so those take straight code, without shifts by a count:
+ *  - m = 2^14 at s = 7 or 15 (the factory Kp 128; the D filter's a = 0.5 when Tf = dt): no
+ *    multiply, x*2^7 or x/2, saturated where that can pass 2^28;
+ *  - any other m at s = 7 or 15 is 2m*x / 2^(s+1) (2m < 2^16): a whole number of bytes, as s = 16;
+ *  - x in [-2^16, 2^16) at s = 7 (4 partial products), in [-2^24, 2^24) at s = 15 and 16 (6):
+ *    the result's bytes only, no saturation test (|result| <= 2^24).
+ * Any other s or x: the product (4 or 8 partial products) then whole bytes by the bits of s,
+ * then bits: right by r = s mod 8 up to 4, else left by 8 - r and a byte down.  A 32-bit x's
+ * product (|P| < 2^47) is saturated if it passes 40 bits after the bytes, then if
+ * floor(result / 2^28) is not -1 or 0 (2^28 itself saturates to itself); a 16-bit x's
+ * (|P| < 2^30) cannot pass 2^28 from s = 2 on.  s < 2 (coefficients of 2^12 and more, off the
+ * defaults' range): s = 0 and 1 as for a 32-bit x; s < 0 as x*2^-s (saturated if that
+ * overflows, m >= 1) at s = 0.
+ * tests/test_avr_tier.py runs it on random inputs and the edges, every path, in the avr tier
+ * against the 64-bit product.
  *
  * The product of the unsigned bytes of x and m is corrected for a negative x (two's complement:
  * x = x_u - 2^n for x < 0, so m*x = m*x_u - m*2^n), the AVR's signed multiplies taking only
- * r16..r23.
+ * r16..r23.  In the straight paths the byte above the product is x's sign byte, already in
+ * place (0 or 0xFF): the correction's borrow makes it the product's.
  *
  * avr-gcc's ABI: x in r25:r22, c in r21:r20, result in r25:r22; r18..r27, r30, r31 and r0 may be
  * clobbered, r1 is zero on return.
@@ -27,20 +42,181 @@
 pid_mul:
     movw r30, r20
     ldd r26, Z + PID_COEF_S
-    cpi r26, 2
-    brge 1f
-    jmp pid_mul_c              ; x and c untouched
-1:  ldd r20, Z + PID_COEF_M    ; m, 0 <= m < 2^15
+    ldd r20, Z + PID_COEF_M    ; m, 0 <= m < 2^15
     ldd r21, Z + PID_COEF_M + 1
-    clr r27                    ; zero for the carries
+    cpi r26, 15                ; the defaults' shifts, the most frequent first
+    breq .Ls15
+    cpi r26, 7
+    breq .Ls7
+    cpi r26, 16
+    breq .Ls16
+    rjmp .Lany
+
+.Lhalf:                        /* m = 2^14, s = 15: x / 2, saturated from |x| >= 2^29 */
+    asr r25
+    ror r24
+    ror r23
+    ror r22
+    mov r26, r25               ; in [-2^28, 2^28)?
+    subi r26, -0x10
+    cpi r26, 0x20
+    brsh 1f
+    ret
+1:  rjmp .Lsat
+
+.Ls15:
+    cpi r21, 0x40              ; m = 2^14?
+    cpc r20, r1
+    breq .Lhalf
+    lsl r20                    ; 2m, s = 16
+    rol r21
+
+.Ls16:                         /* P = m*x >> 16, x in [-2^24, 2^24): |P| < 2^40, |result| <= 2^24 */
+    cpi r25, 0                 ; x3 = 0 or 0xFF?
+    breq 1f
+    cpi r25, 0xFF
+    brne .Lwide16
+1:  clr r27                    ; zero for the carries
+    mul r23, r21               ; x1*m1: bytes 2, 3
+    movw r30, r0
+    mul r22, r20               ; x0*m0: byte 1 (byte 0 carries nothing)
+    mov r19, r1
+    mul r22, r21               ; x0*m1: bytes 1, 2 (x1:x0 * m < 2^32: no carry out of byte 3)
+    add r19, r0
+    adc r30, r1
+    adc r31, r27
+    mul r23, r20               ; x1*m0: bytes 1, 2
+    add r19, r0
+    adc r30, r1
+    adc r31, r27
+    mul r24, r21               ; x2*m1: bytes 3, 4 (x0 done: r22 becomes P4)
+    add r31, r0
+    mov r22, r1
+    adc r22, r27
+    mul r24, r20               ; x2*m0: bytes 2, 3
+    add r30, r0
+    adc r31, r1
+    adc r22, r27
+    mov r24, r22
+    movw r22, r30
+    clr r1
+    sbrs r25, 7
+    ret
+    sub r23, r20               ; x < 0: minus m*2^24
+    sbc r24, r21
+    sbc r25, r25
+    ret
+.Lwide16:
+    ldi r26, 16
+    rjmp .Lwide
+
+.Ls7:
+    cpi r21, 0x40              ; m = 2^14?
+    cpc r20, r1
+    breq .Lx128
+    lsl r20                    ; 2m, s = 8
+    rol r21
+    cp r24, r25                ; x2 = x3 = 0 or 0xFF?
+    brne .Lwide8
+    cpi r25, 0
+    breq 1f
+    cpi r25, 0xFF
+    brne .Lwide8
+1:  /* P = m*x >> 8, x in [-2^16, 2^16) (|P| < 2^32): |result| <= 2^24 */
+    clr r27
+    mul r22, r20               ; x0*m0: byte 1
+    mov r18, r1
+    mul r22, r21               ; x0*m1: bytes 1, 2
+    add r18, r0
+    mov r19, r1
+    adc r19, r27
+    mul r23, r21               ; x1*m1: bytes 2, 3
+    add r19, r0
+    mov r24, r1
+    adc r24, r27
+    mul r23, r20               ; x1*m0: bytes 1, 2
+    add r18, r0
+    adc r19, r1
+    adc r24, r27
+    movw r22, r18
+    clr r1
+    sbrs r25, 7
+    ret
+    sub r23, r20               ; x < 0: minus m*2^16
+    sbc r24, r21
+    sbc r25, r25
+    ret
+.Lwide8:
+    ldi r26, 8
+    rjmp .Lwide
+
+.Lx128:                        /* m = 2^14, s = 7: x*2^7, saturated from |x| > 2^21 */
+    movw r26, r24              ; x >> 16 in [-32, 32)?
+    subi r26, 0xE0
+    sbci r27, 0xFF
+    cpi r26, 0x40
+    cpc r27, r1
+    brsh 1f
+    mov r25, r24               ; (x << 8) >> 1
+    asr r25
+    mov r24, r23
+    ror r24
+    mov r23, r22
+    ror r23
+    clr r22
+    ror r22
+    ret
+1:  rjmp .Lsat
+
+.Llow:                         /* s < 2 */
+    sbrs r26, 7
+    rjmp .Lwide                ; s = 0, 1: .Lwide for any x (a 16-bit x's product may saturate)
+    cp r20, r1                 ; s < 0: m*(x*2^-s), saturated if x*2^-s overflows and m >= 1
+    cpc r21, r1
+    breq .Lzero
+    mov r27, r25               ; x's sign
+    cpi r26, -7
+    brge 1f
+    mov r0, r24                ; s <= -8: a byte first, x*2^8 overflows unless x fits in 24 bits
+    lsl r0
+    sbc r0, r0
+    cp r25, r0
+    brne 2f
+    mov r25, r24
+    mov r24, r23
+    mov r23, r22
+    clr r22
+    subi r26, -8
+    breq 3f
+1:  lsl r22                    ; then bits
+    rol r23
+    rol r24
+    rol r25
+    brvs 2f
+    inc r26
+    brne 1b
+3:  rjmp .Lwide
+2:  mov r25, r27
+    rjmp .Lsat
+.Lzero:
+    clr r22
+    clr r23
+    movw r24, r22
+    ret
+
+.Lany:
+    cpi r26, 2
+    brlt .Llow
     mov r0, r23                ; x == (int16_t)x?
     lsl r0
     sbc r0, r0
     cp r24, r0
     cpc r25, r0
-    brne .Lwide
-
-    /* 16-bit x: P = x*m in r25:r22 (|P| < 2^30), then P >> s, s >= 2: |result| < 2^28 */
+    breq .Lgen16
+    rjmp .Lwide
+.Lgen16:                       /* 16-bit x: P = m*x in r25:r22 (|P| < 2^30), then P >> s,
+                                * s >= 2: |result| < 2^28 */
+    clr r27
     mul r22, r20               ; x0*m0: bytes 0, 1
     movw r18, r0
     mul r23, r21               ; x1*m1: bytes 2, 3
@@ -53,63 +229,69 @@ pid_mul:
     add r19, r0
     adc r24, r1
     adc r25, r27
+    clr r1
     sbrs r23, 7
-    rjmp 2f
+    rjmp 1f
     sub r24, r20               ; x < 0: minus m*2^16
     sbc r25, r21
-2:  clr r1
-    movw r22, r18
-    cpi r26, 32
-    brlo 3f
-    lsl r25                    ; s >= 32: the sign
-    sbc r22, r22
-    mov r23, r22
-    movw r24, r22
-    ret
-3:  cpi r26, 8                 ; whole bytes
-    brlo 4f
-    mov r22, r23
+1:  movw r22, r18
+    sbrc r26, 5                ; s >= 32: the sign
+    rjmp 8f
+    sbrs r26, 4                ; whole bytes by s's bits 4, 3
+    rjmp 2f
+    movw r22, r24              ; >> 16
+    lsl r25
+    sbc r25, r25
+    mov r24, r25
+2:  sbrs r26, 3
+    rjmp 3f
+    mov r22, r23               ; >> 8
     mov r23, r24
     mov r24, r25
     lsl r25
     sbc r25, r25
-    subi r26, 8
-    rjmp 3b
-4:  cpi r26, 5                 ; then bits: r <= 4 right, r >= 5 as << (8 - r) then >> 8
-    brsh 12f
-    tst r26
-    breq 6f
-5:  asr r25
+3:  andi r26, 7                ; then bits, as in .Lshift
+    breq 5f
+    cpi r26, 5
+    brsh 6f
+4:  asr r25
     ror r24
     ror r23
     ror r22
     dec r26
-    brne 5b
-6:  ret
-12: mov r18, r25               ; the sign byte above (P << 3 fits in 35 bits)
+    brne 4b
+5:  ret
+6:  mov r18, r25               ; the sign byte above (P << 3 fits in 35 bits)
     lsl r18
     sbc r18, r18
     neg r26
     subi r26, -8
-13: lsl r22
+7:  lsl r22
     rol r23
     rol r24
     rol r25
     rol r18
     dec r26
-    brne 13b
-    mov r22, r23               ; the byte below goes: >> 8
+    brne 7b
+    mov r22, r23               ; >> 8
     mov r23, r24
     mov r24, r25
     mov r25, r18
     ret
+8:  lsl r25
+    sbc r22, r22
+    mov r23, r22
+    movw r24, r22
+    ret
 
-    /* 32-bit x: P = x*m (|P| < 2^46) in r23:r31:r30:r22:r19:r18, each byte of x reused as a byte
-     * of P once its last partial product is taken */
+    /* any x the paths above leave (m < 2^16: 2m from .Ls15, .Ls7), s < 2 too (x*2^-s at s = 0
+     * for s < 0), 0 <= s <= 46: P = m*x (|P| < 2^47) in r25:r24:r23:r22:r19:r18, each byte of
+     * x reused as a byte of P once its last partial product is taken */
 .Lwide:
+    clr r27
     mul r22, r20               ; x0*m0: bytes 0, 1
     movw r18, r0
-    mul r22, r21               ; x0*m1: bytes 1, 2 (x0 done: r22 becomes P2)
+    mul r22, r21               ; x0*m1: bytes 1, 2 (x0 done)
     add r19, r0
     mov r22, r1
     adc r22, r27
@@ -117,107 +299,108 @@ pid_mul:
     add r22, r0
     mov r30, r1
     adc r30, r27
-    mul r23, r20               ; x1*m0: bytes 1, 2 (x1 done: r23 becomes P5)
+    mul r23, r20               ; x1*m0: bytes 1, 2 (x1:x0 * m < 2^32: no carry out of byte 3)
     add r19, r0
     adc r22, r1
-    adc r30, r27               ; x1:x0 * m < 2^31: no carry out of byte 3
-    mul r25, r21               ; x3*m1: bytes 4, 5
-    mov r31, r0
-    mov r23, r1
-    mul r24, r20               ; x2*m0: bytes 2, 3
+    adc r30, r27
+    mov r23, r30               ; (x1 done)
+    mul r24, r21               ; x2*m1: bytes 3, 4
+    add r23, r0
+    mov r30, r1
+    adc r30, r27
+    mul r24, r20               ; x2*m0: bytes 2, 3 (x2:x1:x0 * m < 2^40: none out of byte 4)
     add r22, r0
+    adc r23, r1
+    adc r30, r27
+    mul r25, r21               ; x3*m1: bytes 4, 5
+    add r30, r0
+    mov r31, r1
+    adc r31, r27
+    mul r25, r20               ; x3*m0: bytes 3, 4
+    add r23, r0
     adc r30, r1
     adc r31, r27
-    adc r23, r27
-    mul r24, r21               ; x2*m1: bytes 3, 4
-    add r30, r0
-    adc r31, r1
-    adc r23, r27
-    mul r25, r20               ; x3*m0: bytes 3, 4
-    add r30, r0
-    adc r31, r1
-    adc r23, r27
     clr r1
     sbrs r25, 7
-    rjmp 7f
-    sub r31, r20               ; x < 0: minus m*2^32
-    sbc r23, r21
-7:  cpi r26, 8                 ; whole bytes (s <= 46: at most five)
-    brlo 8f
-    mov r18, r19
+    rjmp 1f
+    sub r30, r20               ; x < 0: minus m*2^32
+    sbc r31, r21
+1:  movw r24, r30
+
+.Lshift:                       ; P >> s: whole bytes by s's bits 5, 4, 3 (s <= 46)
+    sbrs r26, 5
+    rjmp 2f
+    movw r18, r24              ; >> 32
+    lsl r25
+    sbc r25, r25
+    mov r24, r25
+    movw r22, r24
+    rjmp 3f
+2:  sbrs r26, 4
+    rjmp 3f
+    movw r18, r22              ; >> 16
+    movw r22, r24
+    lsl r25
+    sbc r25, r25
+    mov r24, r25
+3:  sbrs r26, 3
+    rjmp 4f
+    mov r18, r19               ; >> 8
     mov r19, r22
-    mov r22, r30
-    mov r30, r31
-    mov r31, r23
-    lsl r23
-    sbc r23, r23
-    subi r26, 8
-    rjmp 7b
-8:  mov r0, r31                ; beyond 40 bits: |P >> s| >= 2^32, saturated
+    mov r22, r23
+    mov r23, r24
+    mov r24, r25
+    lsl r25
+    sbc r25, r25
+4:  mov r0, r24                ; beyond 40 bits: |P >> s| >= 2^32, saturated
     lsl r0
     sbc r0, r0
-    cp r23, r0
-    brne .Lsat23
-    cpi r26, 5                 ; then bits, of the 40 that matter, as in the 16-bit case
-    brsh 14f
-    tst r26
-    breq 10f
-9:  asr r31
-    ror r30
+    cp r25, r0
+    brne .Lsat
+    andi r26, 7                ; then bits, of the 40 that matter
+    breq 7f
+    cpi r26, 5
+    brsh 6f
+5:  asr r24                    ; r <= 4: right
+    ror r23
     ror r22
     ror r19
     ror r18
     dec r26
-    brne 9b
-    rjmp 10f
-14: neg r26                    ; r23 holds the sign: P << 3 fits in 43 bits
+    brne 5b
+    rjmp 7f
+6:  neg r26                    ; r >= 5: left by 8 - r (P << 3 fits in 43 bits), then >> 8
     subi r26, -8
-15: lsl r18
+61: lsl r18
     rol r19
     rol r22
-    rol r30
-    rol r31
     rol r23
+    rol r24
+    rol r25
     dec r26
-    brne 15b
-    mov r18, r19               ; >> 8
+    brne 61b
+    mov r18, r19
     mov r19, r22
-    mov r22, r30
-    mov r30, r31
-    mov r31, r23
-10: mov r0, r30                ; beyond 32 bits: saturated
-    lsl r0
-    sbc r0, r0
-    cp r31, r0
-    brne .Lsat31
-    mov r25, r30
-    mov r24, r22
+    mov r22, r23
+    mov r23, r24
+    mov r24, r25
+7:  mov r26, r23               ; result in r23:r22:r19:r18, r24 above: in [-2^28, 2^28)?
+    mov r27, r24
+    subi r26, 0xF0
+    sbci r27, 0xFF
+    cpi r26, 0x20
+    cpc r27, r1
+    brsh .Lsat
+    movw r24, r22
     movw r22, r18
-    cpi r22, 1                 ; > 2^28?
-    cpc r23, r27
-    cpc r24, r27
-    ldi r26, 0x10
-    cpc r25, r26
-    brge .Lsatpos
-    cp r22, r27                ; < -2^28?
-    cpc r23, r27
-    cpc r24, r27
-    ldi r26, 0xF0
-    cpc r25, r26
-    brlt .Lsatneg
     ret
-.Lsat23:
-    mov r31, r23
-.Lsat31:
-    sbrc r31, 7
-    rjmp .Lsatneg
-.Lsatpos:
-    ldi r25, 0x10              ; PID_TERM_MAX = 2^28
-    rjmp 11f
-.Lsatneg:
-    ldi r25, 0xF0              ; -PID_TERM_MAX
-11: ldi r22, 0
-    ldi r23, 0
-    ldi r24, 0
+.Lsat:                         ; +-PID_TERM_MAX = +-2^28 by the sign in r25
+    lsl r25
+    sbc r25, r25
+    andi r25, 0xE0
+    subi r25, -0x10
+    clr r22
+    clr r23
+    clr r24
     ret
     .size pid_mul, . - pid_mul

@@ -136,8 +136,8 @@ pid_coef_t pid_coef(float value);
  * pid_mul_c is the C form: one 16 x 16 -> 32 multiply for a 16-bit x, two for a wider one (no
  * 64-bit arithmetic, which avr-gcc does in ~350-cycle library loops), and shifts of a variable
  * count by bytes, then bits; 150..280 AVR cycles, call included.  pid_mul is pid_mul_c on the
- * host; on the AVR it is firmware/arduino/pid_mul_avr.S (the same results, in about a third of
- * the cycles), which leaves the rare shifts s < 2 to pid_mul_c. */
+ * host; on the AVR it is firmware/arduino/pid_mul_avr.S (the same results for every coefficient
+ * pid_coef makes, 47 cycles a call on average in the 3-axis tick, a power of two as a shift). */
 int32_t pid_mul(int32_t x, const pid_coef_t *c);
 int32_t pid_mul_c(int32_t x, const pid_coef_t *c);
 /* pid_update once the coefficients c of the period are chosen and e[k] = setpoint - measurement
