@@ -67,7 +67,8 @@ static void random_axis(axis_t *ax, float dt)
     vel_est_t *v = &ax->vel;
     v->x_counts = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
     v->x_frac = span(16);
-    v->v_q8 = pick(8) == 0 ? span(31) : span(24);
+    v->w_q18 = pick(8) == 0 ? span(29) : span(22);
+    ax->stall_w_q18 = pick(4) == 0 ? (int32_t)(next() >> 1) : 536739; /* 2047.5 counts/s at 1 ms */
     v->dtc.slot[0].dt_s = pick(32) == 0 ? 0.002f : dt; /* = ax->dt_s after any tick ... */
     if (v->dtc.slot[0].dt_s != dt)
         ax->dt_s = v->dtc.slot[0].dt_s; /* ... (the observer runs on every tick) */
@@ -149,7 +150,7 @@ int main(void)
             hb_overload += a.overload_us != 0u;
             hb_tripped += (s0.hw_error & 0x20u) == 0u && (a.hw_error & 0x20u) != 0u && !a.torque_on;
             hb_neg_e += c->prev_err < 0;
-            hb_pull += a.vel.v_q8 != s0.vel.v_q8;
+            hb_pull += a.vel.w_q18 != s0.vel.w_q18;
             hb_done_profile += a.profile.done;
         }
         if (ua != ub || memcmp(&a, &b, sizeof a) != 0) {

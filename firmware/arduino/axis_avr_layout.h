@@ -21,15 +21,16 @@
 #define AX_OVERLOAD_US 22
 #define AX_DT_S 26
 #define AX_DT_US 30
-#define AX_PWM_LIMIT 34
-#define AX_SHUTDOWN_MASK 36
+#define AX_STALL_W_Q18 34
+#define AX_PWM_LIMIT 38
+#define AX_SHUTDOWN_MASK 40
 /* the parts, and the fields in each, from the part's start */
-#define AX_VEL 81
+#define AX_VEL 85
 #define VEL_X_COUNTS 0
 #define VEL_X_FRAC 4
-#define VEL_V_Q8 8
+#define VEL_W_Q18 8
 #define VEL_SLOT0_DT 20
-#define VEL_SLOT0_C 24 /* pid_coef_t[3]: dt, k1*dt, k2*dt */
+#define VEL_SLOT0_C 24 /* pid_coef_t[3]: k1*dt, k2*dt^2, 1/(256*dt) */
 #define AX_PROFILE (AX_VEL + 20 + PID_DT_SLOTS * 13) /* + sizeof(vel_est_t) */
 #define PR_POS_COUNTS 0
 #define PR_POS_FRAC 4

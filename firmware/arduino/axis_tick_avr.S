@@ -12,8 +12,8 @@
  * part's pointer in Z, and what lives across a call is in the call-saved registers pushed once.
  *
  *   profile:   t += dt; within the phase: x += dx, dx += ddx, v += dv   (profile.c profile_step)
- *   observer:  d = count - x; e = distance to the cell [count, count + 1); x += (v + k1*e)*dt,
- *              v += k2*e*dt                                             (velocity.c)
+ *   observer:  d = count - x; e = distance to the cell [count, count + 1); x += w + k1*dt*e,
+ *              w += k2*dt^2*e (w = v*dt, the travel per tick)           (velocity.c)
  *   PID:       e = r - y; pid_step                                      (pid.c pid_update)
  *   output:    PWM = round(u), clamped to the PWM limit; overload; shutdown  (axis.c)
  *
@@ -29,8 +29,7 @@
 #define REBASE_COUNTS 65536      /* AXIS_PID_REBASE_COUNTS */
 #define SP_MAX 0x3FFFFF          /* (AXIS_PID_IN_MAX >> AXIS_PID_Q) - 1 */
 #define D_MAX 16384              /* VEL_EST_D_MAX_COUNTS */
-#define V_MAX 0x40000000         /* VEL_EST_V_MAX_Q8 */
-#define STALL_Q8 (2048 * 256 - 128) /* axis.c axis_check_overload */
+#define W_MAX 0x10000000         /* VEL_EST_W_MAX_Q18 */
 #define OVERLOAD_US 1000000      /* AXIS_OVERLOAD_TIME_US */
 
 
@@ -311,59 +310,51 @@ axis_tick_all:
     clr r3
     movw r4, r2
 4:
-    /* dx = v*dt (+ k1*e*dt), r13:r10; v + k2*e*dt onto the stack's r25:r22 below */
-    LD32 r22, r23, r24, r25, Z, VEL_V_Q8
-    MUL AX_VEL + VEL_SLOT0_C
-    movw r10, r22
-    movw r12, r24
+    /* dx = w/4 + k1*dt*e (r13:r10, Q16); w += k2*dt^2*e (Q18), clamped to +-W_MAX; e = 0: no
+     * product */
+    LD32 r10, r11, r12, r13, Z, VEL_W_Q18
+    asr r13
+    ror r12
+    ror r11
+    ror r10
+    asr r13
+    ror r12
+    ror r11
+    ror r10
     mov r0, r2
     or r0, r3
     or r0, r4
     or r0, r5
-    breq 5f                       ; e = 0: no pull
+    breq 9f
     movw r22, r2
     movw r24, r4
-    MUL AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
+    MUL AX_VEL + VEL_SLOT0_C
     add r10, r22
     adc r11, r23
     adc r12, r24
     adc r13, r25
     movw r22, r2
     movw r24, r4
-    MUL AX_VEL + VEL_SLOT0_C + 2 * PID_COEF_SIZE
-    rjmp 6f
-5:  clr r22                       ; v + 0
-    clr r23
-    movw r24, r22
-6:  ZAT AX_VEL
-    LD32 r18, r19, r26, r27, Z, VEL_V_Q8
-    add r22, r18
-    adc r23, r19
-    adc r24, r26
-    adc r25, r27
-    /* v = clamp(v, +-V_MAX) */
-    cp r1, r22                    ; v > V_MAX? (2^30 = 0x40000000: compare v - 1 >= 2^30)
+    MUL AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
+    ZAT AX_VEL
+    ADD32 r22, r23, r24, r25, Z, VEL_W_Q18
+    cp r1, r22                    ; w > W_MAX = 2^28?
     cpc r1, r23
     cpc r1, r24
-    ldi r18, 0x40
+    ldi r18, 0x10
     cpc r18, r25
     brge 7f
-    ldi r22, 0
-    ldi r23, 0
-    ldi r24, 0
-    ldi r25, 0x40
+    LDI32 r22, r23, r24, r25, W_MAX
     rjmp 8f
-7:  cp r22, r1                    ; v < -V_MAX?
+7:  cp r22, r1                    ; w < -W_MAX?
     cpc r23, r1
     cpc r24, r1
-    ldi r18, 0xC0
+    ldi r18, 0xF0
     cpc r25, r18
     brge 8f
-    ldi r22, 0
-    ldi r23, 0
-    ldi r24, 0
-    ldi r25, 0xC0
-8:  ST32 Z, VEL_V_Q8, r22, r23, r24, r25
+    LDI32 r22, r23, r24, r25, -W_MAX
+8:  ST32 Z, VEL_W_Q18, r22, r23, r24, r25
+9:
     /* x_frac += dx; whole counts into x_counts (towards zero) */
     LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
     add r18, r10
@@ -518,12 +509,10 @@ axis_tick_all:
     brge 2f
     movw r24, r22
 2:
-    /* overload: lim > 0, |pwm| >= lim, and -STALL < v < STALL */
+    /* overload: lim > 0, |pwm| >= lim (then, out of line, -stall < w < stall: the count) */
     cp r1, r22
     cpc r1, r23
-    brlt 5f
-    rjmp .Lno_overload            ; lim <= 0
-5:
+    brge .Lno_overload            ; lim <= 0
     movw r18, r24                 ; |pwm|
     sbrs r19, 7
     rjmp 3f
@@ -532,23 +521,42 @@ axis_tick_all:
     sbci r19, -1
 3:  cp r18, r22
     cpc r19, r23
-    brlt .Lno_overload
-    ZAT AX_VEL                    ; the new v
-    LD32 r2, r3, r4, r5, Z, VEL_V_Q8
-    ldi r18, lo8(STALL_Q8)        ; v < STALL?
-    ldi r19, hi8(STALL_Q8)
-    ldi r26, hlo8(STALL_Q8)
-    cp r2, r18
-    cpc r3, r19
-    cpc r4, r26
-    cpc r5, r1
-    brge .Lno_overload
-    LDI32 r18, r19, r26, r27, -STALL_Q8 ; v > -STALL?
+    brge .Lat_limit
+.Lno_overload:
+    std Y + AX_OVERLOAD_US, r1
+    std Y + AX_OVERLOAD_US + 1, r1
+    std Y + AX_OVERLOAD_US + 2, r1
+    std Y + AX_OVERLOAD_US + 3, r1
+.Lshutdown:
+    /* a Hardware Error bit of the shutdown mask: torque off, PWM 0 */
+    ldd r18, Y + AX_HW_ERROR
+    and r18, r20                  ; r20 = shutdown_mask (loaded with the limit)
+    breq 5f
+    std Y + AX_TORQUE_ON, r1
+    clr r24
+    clr r25
+5:  std Y + AX_PRESENT_PWM, r24
+    std Y + AX_PRESENT_PWM + 1, r25
+    ret
+
+.Lat_limit:
+    ZAT AX_VEL                    ; -stall < w < stall (the stall speed as travel per tick)
+    LD32 r2, r3, r4, r5, Z, VEL_W_Q18
+    CP32 r2, r3, r4, r5, Y, AX_STALL_W_Q18
+    brge .Lno_overload_far
+    LD32 r18, r19, r26, r27, Y, AX_STALL_W_Q18
+    com r27
+    com r26
+    com r19
+    neg r18
+    sbci r19, -1
+    sbci r26, -1
+    sbci r27, -1
     cp r18, r2
     cpc r19, r3
     cpc r26, r4
     cpc r27, r5
-    brge .Lno_overload
+    brge .Lno_overload_far
     LD32 r18, r19, r26, r27, Y, AX_OVERLOAD_US ; t = overload_us + dt_us, saturated
     LD32 r2, r3, r4, r5, Y, AX_DT_US
     add r18, r2
@@ -568,26 +576,12 @@ axis_tick_all:
     cpc r21, r26
     ldi r21, hhi8(OVERLOAD_US)
     cpc r21, r27
-    brsh .Lshutdown
+    brsh 5f
     ldd r18, Y + AX_HW_ERROR
     ori r18, ERR_OVERLOAD
     std Y + AX_HW_ERROR, r18
-    rjmp .Lshutdown
-.Lno_overload:
-    std Y + AX_OVERLOAD_US, r1
-    std Y + AX_OVERLOAD_US + 1, r1
-    std Y + AX_OVERLOAD_US + 2, r1
-    std Y + AX_OVERLOAD_US + 3, r1
-.Lshutdown:
-    /* a Hardware Error bit of the shutdown mask: torque off, PWM 0 */
-    ldd r18, Y + AX_HW_ERROR
-    and r18, r20                  ; r20 = shutdown_mask (loaded with the limit)
-    breq 5f
-    std Y + AX_TORQUE_ON, r1
-    clr r24
-    clr r25
-5:  std Y + AX_PRESENT_PWM, r24
-    std Y + AX_PRESENT_PWM + 1, r25
-    ret
+5:  rjmp .Lshutdown
+.Lno_overload_far:
+    rjmp .Lno_overload
 
     .size axis_tick, . - axis_tick

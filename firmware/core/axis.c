@@ -58,9 +58,10 @@ static void axis_restart(axis_t *ax, int16_t pwm)
     ax->pid_origin = pos;
     ax->goal_position = pos;
     profile_reset(&ax->profile, pos);
-    vel_ramp_reset(&ax->vel_ramp, (float)ax->vel.v_q8 * (1.0f / (1L << AXIS_PID_Q)));
+    int32_t v_q8 = vel_est_v_q8(&ax->vel);
+    vel_ramp_reset(&ax->vel_ramp, (float)v_q8 * (1.0f / (1L << AXIS_PID_Q)));
     pid_reset(&ax->pos_pid, 0, (int32_t)pwm * PID_ONE);
-    pid_reset(&ax->vel_pid, ax->vel.v_q8, (int32_t)pwm * PID_ONE);
+    pid_reset(&ax->vel_pid, v_q8, (int32_t)pwm * PID_ONE);
     ax->overload_us = 0u;
 }
 
@@ -204,17 +205,15 @@ static int32_t axis_velocity_loop(axis_t *ax, float dt_s)
 {
     vel_ramp_set_goal(&ax->vel_ramp, (float)ax->goal_velocity_cps);
     float ref = vel_ramp_step(&ax->vel_ramp, ax->cfg.profile_acc_cps2, dt_s);
-    return pid_update(&ax->vel_pid, pid_in(ref), ax->vel.v_q8, dt_s);
+    return pid_update(&ax->vel_pid, pid_in(ref), vel_est_v_q8(&ax->vel), dt_s);
 }
 
 /* Overload: the drive gives all it may and the shaft does not turn, for AXIS_OVERLOAD_TIME_US. */
 static void axis_check_overload(axis_t *ax, int16_t pwm)
 {
     int16_t mag = (int16_t)(pwm < 0 ? -pwm : pwm);
-    /* |Present Velocity| < AXIS_STALL_CPS on the unrounded estimate: round(v/256) < 2048
-     * is v < 2047.5*256 (q_round rounds half away from zero) */
-    const int32_t stall_q8 = AXIS_STALL_CPS * 256L - 128;
-    bool stalled = ax->vel.v_q8 < stall_q8 && ax->vel.v_q8 > -stall_q8;
+    /* |Present Velocity| < AXIS_STALL_CPS, on the observer's travel per tick */
+    bool stalled = ax->vel.w_q18 < ax->stall_w_q18 && ax->vel.w_q18 > -ax->stall_w_q18;
     if (ax->cfg.pwm_limit > 0 && mag >= ax->cfg.pwm_limit && stalled) {
         uint32_t t_us = ax->overload_us + ax->dt_us;
         ax->overload_us = t_us < ax->overload_us ? UINT32_MAX : t_us;
@@ -225,12 +224,15 @@ static void axis_check_overload(axis_t *ax, int16_t pwm)
     }
 }
 
-/* The tick period in whole us (profile clock, overload time), rounded, saturated. */
+/* The tick period in whole us (profile clock, overload time), rounded, saturated; and the stall
+ * speed as travel per tick (round(v) < 2048 is v < 2047.5: Present Velocity rounds half away). */
 static void axis_set_dt(axis_t *ax, float dt_s)
 {
     float us = dt_s * 1.0e6f + 0.5f;
     ax->dt_s = dt_s;
     ax->dt_us = !(us > 0.0f) ? 0u : us >= 4294967296.0f ? UINT32_MAX : (uint32_t)us;
+    float w = ((float)AXIS_STALL_CPS - 0.5f) * dt_s * 262144.0f;
+    ax->stall_w_q18 = !(w > 0.0f) ? 0 : w >= 2.0e9f ? 2000000000 : (int32_t)w;
 }
 
 int16_t axis_tick_c(axis_t *ax, float dt_s)
@@ -241,7 +243,7 @@ int16_t axis_tick_c(axis_t *ax, float dt_s)
     ax->present_position = pos;
     if (ax->qdec.error)
         ax->hw_error |= AXIS_HW_ERR_ENCODER;
-    vel_est_update(&ax->vel, pos, dt_s);
+    vel_est_step(&ax->vel, pos, dt_s);
 
     int16_t pwm = 0;
     if (ax->torque_on) {
@@ -290,9 +292,10 @@ typedef char axis_tick_avr_layout[
             AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) && sizeof(axis_mode_t) == 2 &&
             AXIS_AT(pid_origin, AX_PID_ORIGIN) && AXIS_AT(overload_us, AX_OVERLOAD_US) &&
             AXIS_AT(dt_s, AX_DT_S) && AXIS_AT(dt_us, AX_DT_US) &&
+            AXIS_AT(stall_w_q18, AX_STALL_W_Q18) &&
             AXIS_AT(cfg.pwm_limit, AX_PWM_LIMIT) && AXIS_AT(cfg.shutdown_mask, AX_SHUTDOWN_MASK) &&
             AXIS_AT(vel, AX_VEL) && VEL_AT(x_counts, VEL_X_COUNTS) && VEL_AT(x_frac, VEL_X_FRAC) &&
-            VEL_AT(v_q8, VEL_V_Q8) && VEL_AT(dtc.slot[0].dt_s, VEL_SLOT0_DT) &&
+            VEL_AT(w_q18, VEL_W_Q18) && VEL_AT(dtc.slot[0].dt_s, VEL_SLOT0_DT) &&
             VEL_AT(dtc.slot[0].c, VEL_SLOT0_C) && AXIS_AT(profile, AX_PROFILE) &&
             PROFILE_AT(pos_counts, PR_POS_COUNTS) && PROFILE_AT(pos_frac, PR_POS_FRAC) &&
             PROFILE_AT(vel_q8, PR_VEL_Q8) && PROFILE_AT(done, PR_DONE) &&
@@ -307,15 +310,14 @@ typedef char axis_tick_avr_layout[
             PID_AT(prev_meas, PID_PREV_MEAS) && PID_AT(prev_err, PID_PREV_ERR) &&
             PID_AT(has_prev, PID_HAS_PREV) && PID_AT(out, PID_OUT) && PID_AT(c_kp, PID_C_KP) &&
             PID_AT(dtc.slot[0].dt_s, PID_SLOT0_DT) && PID_AT(dtc.slot[0].c, PID_SLOT0_C) &&
-            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_DT == 0 && VEL_C_K1DT == 1 &&
-            VEL_C_K2DT == 2 && PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
+            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_K1DT == 0 && VEL_C_K2DT2 == 1 && PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
         ? 1
         : -1];
 #endif
 
 int32_t axis_present_velocity_cps(const axis_t *ax)
 {
-    return q_round(ax->vel.v_q8, AXIS_PID_Q);
+    return q_round(vel_est_v_q8(&ax->vel), AXIS_PID_Q);
 }
 
 bool axis_moving(const axis_t *ax)

@@ -82,6 +82,7 @@ typedef struct axis {
     uint32_t overload_us;          /* time spent at the PWM limit while stalled */
     float dt_s;                    /* the last tick period and ... */
     uint32_t dt_us;                /* ... it in whole us, converted when it changes */
+    int32_t stall_w_q18;           /* AXIS_STALL_CPS as the observer's travel per tick, Q18 */
     axis_config_t cfg;
     vel_est_t vel;
     profile_t profile;      /* position modes */

@@ -25,11 +25,17 @@
  * the estimate pulses at each edge).  Constant velocity is tracked without steady-state error.
  *
  * Fixed point (pid.h's products): x is int32 counts + a Q16 fraction, so a multi-turn count loses
- * no precision; v is Q8 counts/s (the velocity loop's input format, axis.h AXIS_PID_Q); e is
- * Q16 counts, clamped to +-VEL_EST_E_MAX; the three gains dt, k1*dt, k2*dt are pid_coef_t,
- * within 2^-15 of their value, recomputed when dt changes.  Each product rounds down to its LSB:
- * v moves by whole 1/256 counts/s, x by whole 1/65536 counts, a bias far below the quantisation
- * of the count itself.
+ * no precision; the velocity state is w = v*dt, the travel of one tick, in Q18 counts, so that
+ *   x[k] = x[k-1] + w[k-1] + k1*dt*e[k],   w[k] = w[k-1] + k2*dt^2*e[k]
+ * takes no product while the count is inside the cell (e = 0, most ticks when locked) and two
+ * otherwise; v = w/dt in Q8 counts/s (the velocity loop's input format, axis.h AXIS_PID_Q) is a
+ * product taken when it is asked for (vel_est_v_q8).  e is Q16 counts, clamped to
+ * +-VEL_EST_E_MAX; the three gains k1*dt, k2*dt^2 and 1/(1024*dt) are pid_coef_t, within 2^-15
+ * of their value, recomputed when dt changes (and w rescaled to the new period).  Each product
+ * rounds down to its LSB: x moves by whole 1/65536 counts (w/4 rounded down), w by 1/262144
+ * counts per tick (0.004 counts/s at 1 kHz, as fine as the Q8 velocity; at Q16, 0.015 counts/s,
+ * the estimate at 50 counts/s wandered by 1 count/s), a bias far below the quantisation of the
+ * count itself.
  */
 #ifndef VELOCITY_H
 #define VELOCITY_H
@@ -42,23 +48,23 @@
 #define VEL_EST_ZETA 1.0f
 
 /* A count more than 2^14 counts off the estimate (only after a glitch) pulls no harder than one
- * 2^14 off: d*2^16 stays inside int32.  The products saturate at PID_TERM_MAX (4096 counts of
- * travel, 2^20 counts/s of velocity change per tick) and v at VEL_EST_V_MAX_Q8 (2^22 counts/s,
- * four times the Velocity Limit's maximum). */
+ * 2^14 off: d*2^16 stays inside int32.  The products saturate at PID_TERM_MAX and w at
+ * VEL_EST_W_MAX_Q18, the same: 1024 counts of travel per tick (a million counts/s at 1 kHz, three
+ * times the seed motor's no-load speed). */
 #define VEL_EST_D_MAX_COUNTS ((int32_t)1 << 14)
-#define VEL_EST_V_MAX_Q8 ((int32_t)1 << 30)
+#define VEL_EST_W_MAX_Q18 ((int32_t)1 << 28)
 
 typedef struct {
     int32_t x_counts; /* estimated position: integer part ... */
     int32_t x_frac;   /* ... plus fraction in (-1, 1) counts, Q16 */
-    int32_t v_q8;     /* estimated velocity, counts/s, Q8 */
+    int32_t w_q18;    /* estimated travel per tick, v*dt, Q18 counts */
     float k1, k2;     /* 1/s, 1/s^2 */
-    /* c[VEL_C_DT] v[Q8 counts/s] * dt -> Q16 counts, c[VEL_C_K1DT] e[Q16 counts] * k1*dt ->
-     * Q16 counts, c[VEL_C_K2DT] e[Q16 counts] * k2*dt -> Q8 counts/s (pid.h pid_dt_cache_t) */
+    /* c[VEL_C_K1DT] e[Q16 counts] * k1*dt -> Q16 counts, c[VEL_C_K2DT2] e * 4*k2*dt^2 -> Q18
+     * counts per tick, c[VEL_C_V] w * 1/(1024*dt) -> Q8 counts/s (pid.h pid_dt_cache_t) */
     pid_dt_cache_t dtc;
 } vel_est_t;
 
-enum { VEL_C_DT, VEL_C_K1DT, VEL_C_K2DT };
+enum { VEL_C_K1DT, VEL_C_K2DT2, VEL_C_V };
 
 /* Start tracking at count, at rest, with bandwidth w_rad_s and damping zeta. */
 void vel_est_init(vel_est_t *v, int32_t count, float w_rad_s, float zeta);
@@ -66,5 +72,9 @@ void vel_est_init(vel_est_t *v, int32_t count, float w_rad_s, float zeta);
 void vel_est_reset(vel_est_t *v, int32_t count);
 /* One tick with the present count; returns the velocity estimate in counts/s, Q8. */
 int32_t vel_est_update(vel_est_t *v, int32_t count, float dt_s);
+/* The tick of vel_est_update, without the velocity in counts/s: the state after is the same. */
+void vel_est_step(vel_est_t *v, int32_t count, float dt_s);
+/* The estimate in counts/s, Q8, at the period of the last update (0 before the first). */
+int32_t vel_est_v_q8(const vel_est_t *v);
 
 #endif
