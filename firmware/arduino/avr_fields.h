@@ -68,6 +68,16 @@
     ldi \d, hhi8(\k)
 .endm
 
+/* a..d = -(a..d) (a the low byte) */
+.macro NEG32 a, b, c, d
+    com \d
+    com \c
+    com \b
+    neg \a
+    sbci \b, -1
+    sbci \c, -1
+    sbci \d, -1
+.endm
 .macro PUSHN regs:vararg
     .irp r, \regs
     push \r

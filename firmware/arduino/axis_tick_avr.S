@@ -379,13 +379,7 @@ axis_tick_all:
     mov r0, r18                   ; -2^16 itself: x_frac = 0xFFFF0000
     or r0, r19
     brne 12f
-9:  com r27                       ; -x_frac = ~x_frac + 1 ...
-    com r26
-    com r19
-    neg r18
-    sbci r19, -1
-    sbci r26, -1
-    sbci r27, -1
+9:  NEG32 r18, r19, r26, r27       ; -x_frac
     movw r22, r26                 ; whole = -((-x_frac) >> 16)
     clr r24
     clr r25
@@ -545,13 +539,7 @@ axis_tick_all:
     CP32 r2, r3, r4, r5, Y, AX_STALL_W_Q18
     brge .Lno_overload_far
     LD32 r18, r19, r26, r27, Y, AX_STALL_W_Q18
-    com r27
-    com r26
-    com r19
-    neg r18
-    sbci r19, -1
-    sbci r26, -1
-    sbci r27, -1
+    NEG32 r18, r19, r26, r27
     cp r18, r2
     cpc r19, r3
     cpc r26, r4
