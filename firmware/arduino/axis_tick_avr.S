@@ -48,7 +48,8 @@
 .endm
 /* the call-saved registers this uses (r5:r2 the count, then the observer's e, then the PID's;
  * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the profile's t, then the
- * observer's dx, then hb_pid_step's; r17:r14 hb_pid_step's pointers; Y the axis) */
+ * observer's dx, then hb_pid_step's; r17:r14 the profile's dt_us, then hb_pid_step's pointers;
+ * Y the axis) */
 .macro SAVE
     PUSHN r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 .endm
@@ -124,19 +125,19 @@ axis_tick_all:
     breq 1f
     rjmp .Lcount                  ; done: profile_step does nothing
 1:
-    LD32 r2, r3, r4, r5, Y, AX_DT_US
-    CP32 r2, r3, r4, r5, Z, PR_INC_DT_US ; one increment period per tick
+    LD32 r14, r15, r16, r17, Y, AX_DT_US ; (r17:r14 = dt_us until the profile's store)
+    CP32 r14, r15, r16, r17, Z, PR_INC_DT_US ; one increment period per tick
     brne .Lslow
-    mov r0, r2
-    or r0, r3
-    or r0, r4
-    or r0, r5
+    mov r0, r14
+    or r0, r15
+    or r0, r16
+    or r0, r17
     breq .Lslow                   ; no increments yet
     LD32 r10, r11, r12, r13, Z, PR_T_US ; t = t_us + dt_us, not saturating
-    add r10, r2
-    adc r11, r3
-    adc r12, r4
-    adc r13, r5
+    add r10, r14
+    adc r11, r15
+    adc r12, r16
+    adc r13, r17
     brcs .Lslow
     /* profile_phase(t) == phase: with t1 <= t2 <= t3 (profile_planned rounds ascending times
      * up), phase 1 is t < t1, 2 is t1 <= t < t2, 3 is t2 <= t < t3 */
@@ -210,8 +211,7 @@ axis_tick_all:
     ldd r18, Z + PR_DONE
     tst r18
     brne .Lobserver
-    LD32 r18, r19, r26, r27, Y, AX_DT_US
-    ST32 Z, PR_DT_US, r18, r19, r26, r27
+    ST32 Z, PR_DT_US, r14, r15, r16, r17
     ST32 Z, PR_T_US, r10, r11, r12, r13
     ldd r18, Z + PR_PHASE
     cpi r18, 2
