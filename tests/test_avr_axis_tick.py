@@ -10,6 +10,7 @@ clamped, the output clamped, overload counting and tripping, the shutdown."""
 
 from __future__ import annotations
 
+import re
 import struct
 import subprocess
 
@@ -205,3 +206,56 @@ def test_axis_tick_assembly_leaves_the_state_axis_tick_c_leaves(tmp_path):
         print(counts)
         assert 0.3 * N < counts["fast"] < 0.8 * N
         assert all(v >= 10 for v in counts.values()), counts
+
+
+# the offsets the assembly uses (plain numbers; the Mega keeps two dt slots)
+LAYOUT = {m[1]: int(m[2]) for m in re.finditer(
+    r"#define (\w+) (\d+)\b", (ROOT / "firmware/arduino/axis_avr_layout.h").read_text())}
+
+
+def _sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
+    from host.dynamixel import protocol as dxl
+
+    params = struct.pack("<HH", addr, size)
+    for dxl_id, value in values.items():
+        params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=value < 0)
+    return dxl.build_packet(dxl.BROADCAST_ID, dxl.SYNC_WRITE, params)
+
+
+def test_a_late_loop_runs_the_missed_periods_one_by_one():
+    """A 3-axis SYNC_WRITE of goals takes the Mega's loop ~2.5 ms: the control periods it missed
+    run after it, each of one period (hilbridge.ino), so the loops keep their period's
+    coefficients: while goals stream, none is computed again (pid_coef is not called; a tick of
+    n periods recomputed them and ran late again), the observer's slot 0 stays 1 ms, and
+    Realtime Tick counts every ms."""
+    from host.dynamixel import protocol as dxl
+    from sim_device.avr import AvrBoard
+
+    def realtime_ms(b) -> int:
+        status = b.transact(dxl.build_packet(1, dxl.READ, struct.pack("<HH", 120, 2)))
+        return struct.unpack("<H", status[9:11])[0]
+
+    ids = (1, 2, 3)
+    with AvrBoard(axes=3) as b:
+        for addr, size, value in ((108, 4, 200_000), (112, 4, 20_000), (64, 1, 1)):
+            b.write(_sync_write(addr, size, {i: value for i in ids}))
+            b.step(0.005)
+        b.step(0.02)
+        late0 = struct.unpack("<H", b.peek(b.symbol("hb_ticks_late"), 2))[0]
+        ms0 = realtime_ms(b)
+        b.probe(0, "pid_coef")  # (one probe at a time: an active one hides the others' calls)
+        for k in range(8):
+            b.write(_sync_write(116, 4, {i: (4000 if k % 2 == 0 else -4000) * i for i in ids}))
+            b.step(0.05)
+        coefs = b.probe_stats(0)
+        b.probe(0, None)
+        ms = realtime_ms(b) - ms0
+        late = struct.unpack("<H", b.peek(b.symbol("hb_ticks_late"), 2))[0] - late0
+        axis0 = b.symbol("hb_fw") + 1  # fw_t: n_axes, then axis[0]
+        slot0_dt = b.peek(axis0 + LAYOUT["AX_VEL"] + LAYOUT["VEL_SLOT0_DT"], 4)
+    print(f"8 goal SYNC_WRITEs in 0.4 s: {late} periods ran late; pid_coef calls {coefs.count}; "
+          f"Realtime Tick +{ms} ms")
+    assert late >= 8  # each packet made the loop late
+    assert coefs.count == 0
+    assert slot0_dt == struct.pack("<f", 0.001)
+    assert 400 <= ms <= 402  # (the reads themselves take a little time)
