@@ -21,6 +21,7 @@
  * r30, r31, r0 clobbered, r1 zero.
  */
 #include "avr_fields.h"
+#include "pid_mul_avr.h"
 #include "axis_avr_layout.h"
 
 #define SREG 0x3F
@@ -39,12 +40,12 @@
     subi r30, lo8(-(\off))
     sbci r31, hi8(-(\off))
 .endm
-/* r25:r22 = pid_mul(r25:r22, coefficient at ax + off) */
-.macro MUL off
+/* r25:r22 = pid_mul(r25:r22, coefficient at ax + off) (pid_mul_avr.h: inline on the Mega) */
+.macro PRODUCT off
     movw r20, r28
     subi r20, lo8(-(\off))
     sbci r21, hi8(-(\off))
-    call pid_mul
+    PID_MUL
 .endm
 /* the call-saved registers this uses (r5:r2 the count, then the observer's e, then the PID's;
  * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the profile's t, then the
@@ -325,17 +326,18 @@ axis_tick_all:
     or r0, r3
     or r0, r4
     or r0, r5
-    breq 9f
-    movw r22, r2
+    brne 10f
+    rjmp 9f                       ; e = 0 (the inline products are beyond a branch's reach)
+10: movw r22, r2
     movw r24, r4
-    MUL AX_VEL + VEL_SLOT0_C
+    PRODUCT AX_VEL + VEL_SLOT0_C
     add r10, r22
     adc r11, r23
     adc r12, r24
     adc r13, r25
     movw r22, r2
     movw r24, r4
-    MUL AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
+    PRODUCT AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
     ZAT AX_VEL
     ADD32 r22, r23, r24, r25, Z, VEL_W_Q18
     cp r1, r22                    ; w > W_MAX = 2^28?

@@ -21,6 +21,7 @@
  *     call-clobbered registers are clobbered, r2..r5 and r14..r17 kept.
  */
 #include "avr_fields.h"
+#include "pid_mul_avr.h"
 
 #define P_OUT_MIN 16 /* offsets in pid_ctrl_t (pid.c's pid_step_avr_layout) */
 #define P_OUT_MAX 20
@@ -71,13 +72,13 @@ hb_pid_step:
     movw r20, r14
     subi r20, lo8(-C_DG)
     sbci r21, hi8(-C_DG)
-    call pid_mul
+    PID_MUL
     movw r10, r22              ; dg = Kd/(Tf + dt)*dy
     movw r12, r24
     movw r30, r16
     LD32 r22, r23, r24, r25, Z, P_DERIV
     movw r20, r14              ; + C_POLE
-    call pid_mul
+    PID_MUL
     sub r22, r10               ; a*D[k-1] - dg (each within +-2^28), saturated
     sbc r23, r11
     sbc r24, r12
@@ -111,7 +112,7 @@ hb_pid_step:
     movw r20, r14
     subi r20, lo8(-C_IG)
     sbci r21, hi8(-C_IG)
-    call pid_mul
+    PID_MUL
     movw r10, r22
     movw r12, r24
     movw r22, r2               ; Kp*e
@@ -119,7 +120,7 @@ hb_pid_step:
     movw r20, r16
     subi r20, lo8(-P_C_KP)
     sbci r21, hi8(-P_C_KP)
-    call pid_mul
+    PID_MUL
     movw r30, r16
     ADD32 r22, r23, r24, r25, Z, P_INTEG ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
     ADD32 r22, r23, r24, r25, Z, P_DERIV
