@@ -64,7 +64,7 @@ $(OUT)/%.c.o: %.c $(FW_HDR)
 	$(CC) -c -std=c99 $(FW_WARN) $(OPT) $(DEFS) $(FW_CONFIG) $(INC_FW) $< -o $@
 $(OUT)/%.S.o: %.S $(FW_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) -c -x assembler-with-cpp $(DEFS) $< -o $@
+	$(CC) -c -g -x assembler-with-cpp $(DEFS) $< -o $@
 $(SKETCH_OBJ): firmware/arduino/hilbridge.ino $(FW_HDR)
 	@mkdir -p $(dir $@)
 	$(CXX) -c -x c++ -include Arduino.h -std=gnu++11 $(FW_WARN) $(OPT) -fno-exceptions \
