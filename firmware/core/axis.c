@@ -286,10 +286,11 @@ void axis_tick_all(axis_t *axes, uint8_t n, float dt_s)
 #define PROFILE_AT(field, off) (offsetof(profile_t, field) == (off))
 #define PID_AT(field, off) (offsetof(pid_ctrl_t, field) == (off))
 typedef char axis_tick_avr_layout[
-    sizeof(axis_t) == AX_SIZE && AXIS_AT(qdec.count, AX_QDEC_COUNT) && AXIS_AT(qdec.error, AX_QDEC_ERROR) &&
-            AXIS_AT(present_position, AX_PRESENT_POSITION) &&
+    sizeof(axis_t) == AX_SIZE && AXIS_AT(qdec.count, AX_QDEC_COUNT) &&
+            AXIS_AT(qdec.error, AX_QDEC_ERROR) && AXIS_AT(present_position, AX_PRESENT_POSITION) &&
             AXIS_AT(present_pwm, AX_PRESENT_PWM) && AXIS_AT(hw_error, AX_HW_ERROR) &&
-            AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) && sizeof(axis_mode_t) == 2 &&
+            AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) &&
+            sizeof(axis_mode_t) == 2 &&
             AXIS_AT(pid_origin, AX_PID_ORIGIN) && AXIS_AT(overload_us, AX_OVERLOAD_US) &&
             AXIS_AT(dt_s, AX_DT_S) && AXIS_AT(dt_us, AX_DT_US) &&
             AXIS_AT(stall_w_q18, AX_STALL_W_Q18) &&
@@ -310,7 +311,8 @@ typedef char axis_tick_avr_layout[
             PID_AT(prev_meas, PID_PREV_MEAS) && PID_AT(prev_err, PID_PREV_ERR) &&
             PID_AT(has_prev, PID_HAS_PREV) && PID_AT(out, PID_OUT) && PID_AT(c_kp, PID_C_KP) &&
             PID_AT(dtc.slot[0].dt_s, PID_SLOT0_DT) && PID_AT(dtc.slot[0].c, PID_SLOT0_C) &&
-            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_K1DT == 0 && VEL_C_K2DT2 == 1 && PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
+            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_K1DT == 0 && VEL_C_K2DT2 == 1 &&
+            PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
         ? 1
         : -1];
 #endif

@@ -29,13 +29,13 @@
  *   x[k] = x[k-1] + w[k-1] + k1*dt*e[k],   w[k] = w[k-1] + k2*dt^2*e[k]
  * takes no product while the count is inside the cell (e = 0, most ticks when locked) and two
  * otherwise; v = w/dt in Q8 counts/s (the velocity loop's input format, axis.h AXIS_PID_Q) is a
- * product taken when it is asked for (vel_est_v_q8).  e is Q16 counts, clamped to
- * +-VEL_EST_E_MAX; the three gains k1*dt, k2*dt^2 and 1/(1024*dt) are pid_coef_t, within 2^-15
- * of their value, recomputed when dt changes (and w rescaled to the new period).  Each product
- * rounds down to its LSB: x moves by whole 1/65536 counts (w/4 rounded down), w by 1/262144
- * counts per tick (0.004 counts/s at 1 kHz, as fine as the Q8 velocity; at Q16, 0.015 counts/s,
- * the estimate at 50 counts/s wandered by 1 count/s), a bias far below the quantisation of the
- * count itself.
+ * product taken when it is asked for (vel_est_v_q8).  e is Q16 counts (d from a count difference
+ * clamped to +-VEL_EST_D_MAX_COUNTS); the three gains k1*dt, k2*dt^2 and 1/(1024*dt) are
+ * pid_coef_t, within 2^-15 of their value, recomputed when dt changes (and w rescaled to the new
+ * period).  Each product rounds down to its LSB: x moves by whole 1/65536 counts (w/4 rounded
+ * down), w by 1/262144 counts per tick (0.004 counts/s at 1 kHz, as fine as the Q8 velocity; at
+ * Q16, 0.015 counts/s, the estimate at 50 counts/s wandered by 1 count/s), a bias far below the
+ * quantisation of the count itself.
  */
 #ifndef VELOCITY_H
 #define VELOCITY_H
