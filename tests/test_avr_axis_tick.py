@@ -92,6 +92,12 @@ static void random_axis(axis_t *ax, float dt)
     if (pick(8) == 0)
         p->t_us = hi - 1000u + pick(2); /* the phase ends at this tick, or one us later */
     p->phase = pick(32) == 0 ? (uint8_t)pick(5) : phase;
+    /* the usual ticks left in the phase (profile.c profile_run), at times none or any */
+    p->run = hi > p->t_us && p->inc_dt_us != 0u ? (uint16_t)((hi - p->t_us - 1u) / p->inc_dt_us)
+                                                 : 0u;
+    if (pick(16) == 0)
+        p->run = (uint16_t)next();
+    p->run0 = (uint16_t)(p->run + pick(200));
     p->dx.counts = span(6);
     p->ddx.counts = span(1);
     p->dv_q8 = span(14);
@@ -122,14 +128,12 @@ static int fast(const axis_t *ax, float dt)
 {
     const profile_t *p = &ax->profile;
     int32_t meas = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)ax->pid_origin);
-    uint32_t t = p->t_us + 1000u;
-    uint8_t phase = t >= p->t3_us ? 4u : t >= p->t2_us ? 3u : t >= p->t1_us ? 2u : 1u;
     return ax->torque_on &&
            (ax->mode == AXIS_MODE_POSITION || ax->mode == AXIS_MODE_EXTENDED_POSITION) &&
            pid_same_dt(ax->vel.dtc.slot[0].dt_s, dt) &&
            pid_same_dt(ax->pos_pid.dtc.slot[0].dt_s, dt) &&
            ax->pos_pid.has_prev && meas <= 65536 && meas >= -65536 &&
-           (p->done || (p->inc_dt_us == 1000u && phase == p->phase && t > p->t_us));
+           (p->done || (p->run != 0u && p->inc_dt_us == 1000u));
 }
 
 int main(void)

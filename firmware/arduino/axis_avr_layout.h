@@ -37,11 +37,7 @@
 #define PR_VEL_Q8 8
 #define PR_DONE 12
 #define PR_PHASE 13
-#define PR_T_US 14
-#define PR_T1_US 18
-#define PR_T2_US 22
-#define PR_T3_US 26
-#define PR_DT_US 30
+#define PR_RUN 30
 #define PR_INC_DT_US 34
 #define PR_DX 38 /* profile_q32_t: counts, then frac */
 #define PR_DDX 46

@@ -11,7 +11,7 @@
  * profile); here the axis pointer stays in Y, every field is one instruction from it or from a
  * part's pointer in Z, and what lives across a call is in the call-saved registers pushed once.
  *
- *   profile:   t += dt; within the phase: x += dx, dx += ddx, v += dv   (profile.c profile_step)
+ *   profile:   a usual tick left in the phase: x += dx, dx += ddx, v += dv  (profile.c profile_step)
  *   observer:  d = count - x; e = distance to the cell [count, count + 1); x += w + k1*dt*e,
  *              w += k2*dt^2*e (w = v*dt, the travel per tick)           (velocity.c)
  *   PID:       e = r - y; pid_step                                      (pid.c pid_update)
@@ -48,9 +48,8 @@
     PID_MUL
 .endm
 /* the call-saved registers this uses (r5:r2 the count, then the observer's e, then the PID's;
- * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the profile's t, then the
- * observer's dx, then hb_pid_step's; r17:r14 the profile's dt_us, then hb_pid_step's pointers;
- * Y the axis) */
+ * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the observer's dx, then
+ * hb_pid_step's; r17:r14 dt_us, then hb_pid_step's pointers; Y the axis) */
 .macro SAVE
     PUSHN r2, r3, r4, r5, r6, r7, r8, r9, r10, r11, r12, r13, r14, r15, r16, r17, r28, r29
 .endm
@@ -125,43 +124,15 @@ axis_tick_all:
     tst r18
     breq 1f
     rjmp .Lcount                  ; done: profile_step does nothing
-1:
-    LD32 r14, r15, r16, r17, Y, AX_DT_US ; (r17:r14 = dt_us until the profile's store)
-    CP32 r14, r15, r16, r17, Z, PR_INC_DT_US ; one increment period per tick
-    brne .Lslow
-    mov r0, r14
-    or r0, r15
-    or r0, r16
-    or r0, r17
-    breq .Lslow                   ; no increments yet
-    LD32 r10, r11, r12, r13, Z, PR_T_US ; t = t_us + dt_us, not saturating
-    add r10, r14
-    adc r11, r15
-    adc r12, r16
-    adc r13, r17
-    brcs .Lslow
-    /* profile_phase(t) == phase: with t1 <= t2 <= t3 (profile_planned rounds ascending times
-     * up), phase 1 is t < t1, 2 is t1 <= t < t2, 3 is t2 <= t < t3 */
-    ldd r18, Z + PR_PHASE
-    cpi r18, 2
-    breq 2f
-    cpi r18, 3
-    breq 3f
-    cpi r18, 1
-    brne .Lslow2
-    CP32 r10, r11, r12, r13, Z, PR_T1_US
-    brlo .Lcount
+1:  ldd r18, Z + PR_RUN           ; a usual tick left in the phase (profile_step's count) ...
+    ldd r19, Z + PR_RUN + 1
+    or r18, r19
+    breq .Lslow2
+    LD32 r14, r15, r16, r17, Y, AX_DT_US ; ... of one increment period (run > 0: not 0)
+    CP32 r14, r15, r16, r17, Z, PR_INC_DT_US
+    breq .Lcount
 .Lslow2:
     rjmp .Lslow                   ; (the branches around reach .Lslow through here)
-2:  CP32 r10, r11, r12, r13, Z, PR_T2_US
-    brsh .Lslow2
-    CP32 r10, r11, r12, r13, Z, PR_T1_US
-    brlo .Lslow2
-    rjmp .Lcount
-3:  CP32 r10, r11, r12, r13, Z, PR_T3_US
-    brsh .Lslow2
-    CP32 r10, r11, r12, r13, Z, PR_T2_US
-    brlo .Lslow2
 
 .Lcount:
     /* count = qdec_read(); meas = count - pid_origin within the rebase distance */
@@ -207,13 +178,17 @@ axis_tick_all:
     ori r18, ERR_ENCODER
     std Y + AX_HW_ERROR, r18
 1:
-    /* profile_step: dt_us stored, t advanced, the progression's next term (r13:r10 = t) */
+    /* profile_step's usual tick: one fewer left in the phase, the progression's next term */
     ZAT AX_PROFILE
     ldd r18, Z + PR_DONE
     tst r18
     brne .Lobserver
-    ST32 Z, PR_DT_US, r14, r15, r16, r17
-    ST32 Z, PR_T_US, r10, r11, r12, r13
+    ldd r18, Z + PR_RUN
+    ldd r19, Z + PR_RUN + 1
+    subi r18, 1
+    sbci r19, 0
+    std Z + PR_RUN, r18
+    std Z + PR_RUN + 1, r19
     ldd r18, Z + PR_PHASE
     cpi r18, 2
     breq 1f

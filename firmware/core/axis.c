@@ -300,9 +300,7 @@ typedef char axis_tick_avr_layout[
             VEL_AT(dtc.slot[0].c, VEL_SLOT0_C) && AXIS_AT(profile, AX_PROFILE) &&
             PROFILE_AT(pos_counts, PR_POS_COUNTS) && PROFILE_AT(pos_frac, PR_POS_FRAC) &&
             PROFILE_AT(vel_q8, PR_VEL_Q8) && PROFILE_AT(done, PR_DONE) &&
-            PROFILE_AT(phase, PR_PHASE) && PROFILE_AT(t_us, PR_T_US) &&
-            PROFILE_AT(t1_us, PR_T1_US) && PROFILE_AT(t2_us, PR_T2_US) &&
-            PROFILE_AT(t3_us, PR_T3_US) && PROFILE_AT(dt_us, PR_DT_US) &&
+            PROFILE_AT(phase, PR_PHASE) && PROFILE_AT(run, PR_RUN) &&
             PROFILE_AT(inc_dt_us, PR_INC_DT_US) && PROFILE_AT(dx, PR_DX) &&
             PROFILE_AT(ddx, PR_DDX) && PROFILE_AT(dv_q8, PR_DV_Q8) &&
             AXIS_AT(pos_pid, AX_POS_PID) && PID_AT(out_min, PID_OUT_MIN) &&

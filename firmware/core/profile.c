@@ -61,6 +61,7 @@ static void profile_hold(profile_t *p, int32_t counts)
     p->goal_counts = counts;
     p->done = true;
     p->phase = 0u;
+    p->run = p->run0 = 0u;
 }
 
 void profile_reset(profile_t *p, int32_t pos_counts)
@@ -74,7 +75,7 @@ void profile_reset(profile_t *p, int32_t pos_counts)
     p->t1 = p->t2 = p->t3 = 0.0f;
     p->t1_us = p->t2_us = p->t3_us = 0u;
     p->x1 = p->x2 = p->dist = 0.0f;
-    p->dt_us = p->inc_dt_us = 0u;
+    p->inc_dt_us = 0u;
 }
 
 /* The phase boundaries in us, and no increments yet: the next tick enters its phase. */
@@ -84,6 +85,7 @@ static void profile_planned(profile_t *p)
     p->t2_us = us_ceil(p->t2);
     p->t3_us = us_ceil(p->t3);
     p->phase = 0u;
+    p->run = p->run0 = 0u;
     p->done = false;
 }
 
@@ -166,7 +168,7 @@ void profile_stop(profile_t *p, uint32_t amax_cps2)
     profile_set_goal(p, stop, (uint32_t)fabsf(v) + 1u, amax_cps2);
 }
 
-PID_COLD static void profile_enter(profile_t *p, uint32_t t_us, uint8_t phase);
+PID_COLD static void profile_enter(profile_t *p, uint32_t t_us, uint8_t phase, uint32_t dt_us);
 
 void profile_advance_c(profile_t *p)
 {
@@ -199,15 +201,33 @@ static uint8_t profile_phase(const profile_t *p, uint32_t t_us)
     return t_us >= p->t3_us ? 4u : t_us >= p->t2_us ? 3u : t_us >= p->t1_us ? 2u : 1u;
 }
 
+/* The usual ticks (inc_dt_us each) that follow t_us inside phase, t + k*inc_dt_us before the
+ * phase's end, at most 65535 (a division: on entering a phase only). */
+static uint16_t profile_run(const profile_t *p, uint32_t t_us, uint8_t phase)
+{
+    uint32_t end = phase == 1u ? p->t1_us : phase == 2u ? p->t2_us : p->t3_us;
+    if (p->inc_dt_us == 0u || end <= t_us)
+        return 0u;
+    uint32_t k = (end - t_us - 1u) / p->inc_dt_us;
+    return k > 0xFFFFu ? 0xFFFFu : (uint16_t)k;
+}
+
 PID_OUTLINE void profile_step(profile_t *p, uint32_t dt_us)
 {
     if (p->done)
         return;
-    p->dt_us = dt_us;
-    uint32_t t_us = p->t_us + p->dt_us;
-    if (t_us < p->t_us)
+    if (p->run != 0u && dt_us == p->inc_dt_us) { /* the usual tick, inside the phase */
+        p->run--;
+        profile_advance(p);
+        return;
+    }
+    /* the plan's time: t_us and the usual ticks since (inside the phase: no overflow) */
+    uint32_t t0 = p->t_us + (uint32_t)(uint16_t)(p->run0 - p->run) * p->inc_dt_us;
+    uint32_t t_us = t0 + dt_us;
+    if (t_us < t0)
         t_us = 0xFFFFFFFFu;
     p->t_us = t_us;
+    p->run = p->run0 = 0u;
     uint8_t phase = profile_phase(p, t_us);
     if (phase == 4u) {
         profile_hold(p, p->goal_counts);
@@ -215,10 +235,8 @@ PID_OUTLINE void profile_step(profile_t *p, uint32_t dt_us)
     }
     /* a tick of n increment periods (a board's overrun tick covers several) is n terms */
     uint8_t n = 0u;
-    if (phase == p->phase && p->dt_us == p->inc_dt_us && p->inc_dt_us > 0u) {
-        n = 1u; /* the usual tick */
-    } else if (phase == p->phase && p->inc_dt_us > 0u) {
-        uint32_t rest = p->dt_us;
+    if (phase == p->phase && p->inc_dt_us > 0u) {
+        uint32_t rest = dt_us;
         while (rest >= p->inc_dt_us && n < PROFILE_MAX_TERMS) {
             rest -= p->inc_dt_us;
             n++;
@@ -229,14 +247,15 @@ PID_OUTLINE void profile_step(profile_t *p, uint32_t dt_us)
     if (n > 0u) { /* inside the phase: the next terms of the progression */
         for (; n > 0u; n--)
             profile_advance(p);
-        return;
+    } else {
+        profile_enter(p, t_us, phase, dt_us);
     }
-    profile_enter(p, t_us, phase);
+    p->run = p->run0 = profile_run(p, t_us, phase);
 }
 
 /* Entering a phase (or a tick of another length): the closed form at t, and the increments of
  * the ticks that follow. */
-PID_COLD static void profile_enter(profile_t *p, uint32_t t_us, uint8_t phase)
+PID_COLD static void profile_enter(profile_t *p, uint32_t t_us, uint8_t phase, uint32_t dt_us)
 {
     float t = (float)t_us * (1.0f / US_PER_S);
     float x, v, a;
@@ -260,8 +279,8 @@ PID_COLD static void profile_enter(profile_t *p, uint32_t t_us, uint8_t phase)
     profile_place(p, x);
     p->vel_q8 = q8_from(p->dir * v);
     // next ticks: dx = v*dt + a*dt^2/2, then dx += a*dt^2 and v += a*dt per tick
-    p->inc_dt_us = p->dt_us;
-    float dt = (float)p->dt_us * (1.0f / US_PER_S);
+    p->inc_dt_us = dt_us;
+    float dt = (float)dt_us * (1.0f / US_PER_S);
     float adt = a * dt;
     p->dx = q32_from(p->dir * (v * dt + 0.5f * adt * dt));
     p->ddx = q32_from(p->dir * adt * dt);

@@ -16,7 +16,9 @@
  * time, so its per-tick increments form an arithmetic progression: x += dx, dx += ddx, v += dv,
  * with x as int32 counts + a Q32 fraction, dx and ddx as int32 counts + Q32 fraction (exact
  * additions with carry) and v in Q8 counts/s; a tick of n periods (a board catching up after an
- * overrun) takes n terms.  The closed form (float) is evaluated only on the tick that enters a
+ * overrun) takes n terms.  The usual tick only counts down the ticks left in the phase (run,
+ * computed on entering it) and takes the next term; the time and the phase are looked at again
+ * when that count runs out or a tick is of another length.  The closed form (float) is evaluated only on the tick that enters a
  * phase (at most three per plan, plus the first) or whose dt is not a multiple of the
  * increments' period; it sets the state and the increments.  Between those the increments drift from the closed form by
  * their float32 rounding, 2^-24 of a tick's travel per tick (about 1e-3 counts after 1000 ticks
@@ -50,9 +52,11 @@ typedef struct {
     int32_t vel_q8;
     bool done;
     uint8_t phase; /* of the increments below (0: none) */
-    uint32_t t_us; /* time since the plan started */
+    uint32_t t_us; /* time since the plan started, at the last tick that was not a usual one */
     uint32_t t1_us, t2_us, t3_us; /* phase ends (t1..t3 rounded up to whole us) */
-    uint32_t dt_us;  /* the last tick period */
+    /* usual ticks (one increment period each) left in the phase, and how many there were when
+     * t_us was stored: the time is t_us + (run0 - run)*inc_dt_us */
+    uint16_t run, run0;
     /* increments of one period of inc_dt_us, valid in phase `phase` */
     uint32_t inc_dt_us;
     profile_q32_t dx, ddx;
