@@ -121,6 +121,10 @@ static void random_axis(axis_t *ax, float dt)
     c->dtc.slot[0].dt_s = pick(32) == 0 ? 0.0005f : dt;
     for (uint8_t i = 0; i < 3; i++)
         c->dtc.slot[0].c[i] = pid_coef((float)(next() >> 8) / (float)(1L << (10u + pick(18))));
+    /* as the last tick leaves it: it ran the position loop (at the observer's period) */
+    ax->fast = ax->torque_on &&
+               (ax->mode == AXIS_MODE_POSITION || ax->mode == AXIS_MODE_EXTENDED_POSITION) &&
+               c->has_prev && pid_same_dt(c->dtc.slot[0].dt_s, ax->vel.dtc.slot[0].dt_s);
 }
 
 /* the assembly's path, as its header states it */
@@ -128,11 +132,8 @@ static int fast(const axis_t *ax, float dt)
 {
     const profile_t *p = &ax->profile;
     int32_t meas = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)ax->pid_origin);
-    return ax->torque_on &&
-           (ax->mode == AXIS_MODE_POSITION || ax->mode == AXIS_MODE_EXTENDED_POSITION) &&
-           pid_same_dt(ax->vel.dtc.slot[0].dt_s, dt) &&
-           pid_same_dt(ax->pos_pid.dtc.slot[0].dt_s, dt) &&
-           ax->pos_pid.has_prev && meas <= 65536 && meas >= -65536 &&
+    return ax->fast && pid_same_dt(ax->vel.dtc.slot[0].dt_s, dt) && meas <= 65536 &&
+           meas >= -65536 &&
            (p->done || (p->run != 0u && p->inc_dt_us == 1000u));
 }
 

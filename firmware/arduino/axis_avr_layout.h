@@ -16,16 +16,17 @@
 #define AX_PRESENT_PWM 12
 #define AX_HW_ERROR 14
 #define AX_TORQUE_ON 15
-#define AX_MODE 16
-#define AX_PID_ORIGIN 18
-#define AX_OVERLOAD_US 22
-#define AX_DT_S 26
-#define AX_DT_US 30
-#define AX_STALL_W_Q18 34
-#define AX_PWM_LIMIT 38
-#define AX_SHUTDOWN_MASK 40
+#define AX_FAST 16
+#define AX_MODE 17
+#define AX_PID_ORIGIN 19
+#define AX_OVERLOAD_US 23
+#define AX_DT_S 27
+#define AX_DT_US 31
+#define AX_STALL_W_Q18 35
+#define AX_PWM_LIMIT 39
+#define AX_SHUTDOWN_MASK 41
 /* the parts, and the fields in each, from the part's start */
-#define AX_VEL 85
+#define AX_VEL 86
 #define VEL_X_COUNTS 0
 #define VEL_X_FRAC 4
 #define VEL_W_Q18 8

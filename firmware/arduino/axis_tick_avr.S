@@ -94,26 +94,14 @@ axis_tick_all:
     movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
 
     /* ---- the checks (nothing written) ---- */
-    ldd r18, Y + AX_TORQUE_ON
-    tst r18
+    ldd r18, Y + AX_FAST          ; the last tick ran the position loop (torque on, a position
+    tst r18                       ; mode: the PID's previous measurement and period slot are it)
     breq .Lslow
-    ldd r18, Y + AX_MODE          ; AXIS_MODE_POSITION 3 or AXIS_MODE_EXTENDED_POSITION 4
-    ldd r19, Y + AX_MODE + 1
-    subi r18, 3
-    cpi r18, 2
-    cpc r19, r1
-    brsh .Lslow
     /* the observer's coefficients are dt's (pid_dt_select's slot 0): the observer runs on every
-     * tick, so this is also "the last tick's period was dt", ax->dt_s and dt_us being its */
+     * tick, so this is "the last tick's period was dt", ax->dt_s, dt_us and the PID's being its */
     ZAT AX_VEL
     CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
     brne .Lslow
-    ZAT AX_POS_PID                ; and the PID's, with a previous measurement
-    CP32 r20, r21, r22, r23, Z, PID_SLOT0_DT
-    brne .Lslow
-    ldd r18, Z + PID_HAS_PREV
-    tst r18
-    breq .Lslow
     rjmp .Lprofile_checks
 .Lslow:
     jmp axis_tick_c               ; (it returns to .Ltick's caller)
@@ -504,6 +492,7 @@ axis_tick_all:
     and r18, r20                  ; r20 = shutdown_mask (loaded with the limit)
     breq 5f
     std Y + AX_TORQUE_ON, r1
+    std Y + AX_FAST, r1
     clr r24
     clr r25
 5:  std Y + AX_PRESENT_PWM, r24

@@ -96,6 +96,7 @@ void axis_configure(axis_t *ax, const axis_config_t *cfg)
 void axis_set_mode(axis_t *ax, axis_mode_t mode)
 {
     ax->mode = mode;
+    ax->fast = false;
     axis_restart(ax, ax->present_pwm);
 }
 
@@ -106,6 +107,7 @@ void axis_set_torque(axis_t *ax, bool on)
     if (on && !ax->torque_on)
         axis_restart(ax, 0); /* the bridge was off: the motor was seeing 0 */
     ax->torque_on = on;
+    ax->fast = false;
     if (!on)
         ax->present_pwm = 0;
 }
@@ -264,6 +266,7 @@ int16_t axis_tick_c(axis_t *ax, float dt_s)
         ax->overload_us = 0u;
     }
     ax->present_pwm = pwm;
+    ax->fast = ax->torque_on && axis_position_mode(ax->mode);
     return pwm;
 }
 
@@ -289,7 +292,7 @@ typedef char axis_tick_avr_layout[
     sizeof(axis_t) == AX_SIZE && AXIS_AT(qdec.count, AX_QDEC_COUNT) &&
             AXIS_AT(qdec.error, AX_QDEC_ERROR) && AXIS_AT(present_position, AX_PRESENT_POSITION) &&
             AXIS_AT(present_pwm, AX_PRESENT_PWM) && AXIS_AT(hw_error, AX_HW_ERROR) &&
-            AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(mode, AX_MODE) &&
+            AXIS_AT(torque_on, AX_TORQUE_ON) && AXIS_AT(fast, AX_FAST) && AXIS_AT(mode, AX_MODE) &&
             sizeof(axis_mode_t) == 2 &&
             AXIS_AT(pid_origin, AX_PID_ORIGIN) && AXIS_AT(overload_us, AX_OVERLOAD_US) &&
             AXIS_AT(dt_s, AX_DT_S) && AXIS_AT(dt_us, AX_DT_US) &&

@@ -77,6 +77,10 @@ typedef struct axis {
     int16_t present_pwm;
     uint8_t hw_error;              /* accumulates; cleared by axis_init (reboot) and axis_clear_errors */
     bool torque_on;
+    /* the last tick ran the position loop (torque on, a position mode: the PID has its previous
+     * measurement and its period's coefficients); cleared by a mode or torque change.  The AVR's
+     * assembly tick (axis_tick_avr.S) tests it instead of those. */
+    bool fast;
     axis_mode_t mode;
     int32_t pid_origin;     /* counts: the position PID's zero (see AXIS_PID_REBASE_COUNTS) */
     uint32_t overload_us;          /* time spent at the PWM limit while stalled */
