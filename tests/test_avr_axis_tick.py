@@ -62,7 +62,8 @@ static void random_axis(axis_t *ax, float dt)
     ax->cfg.pwm_limit = (int16_t)pick(886);
     ax->overload_us = pick(4) == 0 ? 999000u + pick(3000) : pick(2) ? 0u : next() >> 8;
     /* the shaft within the rebase distance of the origin, mostly */
-    int32_t meas = pick(16) == 0 ? span(24) : span(17) / 2;
+    static const int32_t meas_edge[] = {65536, 65537, -65536, -65537, 65535, -65535, 0, 1};
+    int32_t meas = pick(8) == 0 ? meas_edge[pick(8)] : pick(16) == 0 ? span(24) : span(17) / 2;
     ax->pid_origin = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)meas);
 
     vel_est_t *v = &ax->vel;
@@ -80,6 +81,10 @@ static void random_axis(axis_t *ax, float dt)
     p->done = pick(4) == 0;
     /* the trajectory near the shaft, mostly: an error of a few counts */
     p->pos_counts = (int32_t)((uint32_t)ax->qdec.count + (uint32_t)span(pick(4) ? 4 : 30));
+    static const int32_t sp_edge[] = {0x3FFFFF, 0x400000, -0x3FFFFF, -0x400000, -0x400001,
+                                      0x3FFFFE, -0x3FFFFE, 0x7FFFFFFF};
+    if (pick(8) == 0) /* the setpoint's clamp edges, x_profile - origin */
+        p->pos_counts = (int32_t)((uint32_t)ax->pid_origin + (uint32_t)sp_edge[pick(8)]);
     p->vel_q8 = span(24);
     p->t1_us = next() >> 12;
     p->t2_us = p->t1_us + (next() >> (12 + pick(8)));

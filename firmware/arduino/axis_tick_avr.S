@@ -136,24 +136,23 @@ axis_tick_all:
     sbc r7, r19
     sbc r8, r26
     sbc r0, r27                   ; meas = r0:r8:r7:r6
-    ldi r18, lo8(REBASE_COUNTS)   ; meas > REBASE or meas < -REBASE: pid_shift (axis_tick_c)
-    cp r18, r6
-    ldi r18, hi8(REBASE_COUNTS)
-    cpc r18, r7
-    ldi r18, hlo8(REBASE_COUNTS)
-    cpc r18, r8
-    cpc r1, r0
-    brlt .Lslow2
-    ldi r18, lo8(-REBASE_COUNTS)
-    cp r6, r18
-    ldi r18, hi8(-REBASE_COUNTS)
-    cpc r7, r18
-    ldi r18, hlo8(-REBASE_COUNTS)
-    cpc r8, r18
-    ldi r18, hhi8(-REBASE_COUNTS)
-    cpc r0, r18
-    brge .Lfast                   ; |meas| <= 2^16: 24 bits hold it (r8:r7:r6)
-
+    /* |meas| <= REBASE = 2^16 (else pid_shift: axis_tick_c), by its upper bytes r0:r8: 0:0, or
+     * 0:1 with the lower two 0 (2^16 itself), or 0xFF:0xFF (-2^16 .. -1) */
+    tst r0
+    brne 3f
+    mov r18, r8
+    tst r18
+    breq .Lfast
+    cpi r18, 1
+    brne .Lslow2
+    mov r18, r6
+    or r18, r7
+    breq .Lfast
+    rjmp .Lslow2
+3:  mov r18, r0
+    and r18, r8
+    cpi r18, 0xFF
+    breq .Lfast
     rjmp .Lslow2
 
 .Lfast:
@@ -389,25 +388,27 @@ axis_tick_all:
     sbc r23, r19
     sbc r24, r26
     sbc r25, r27
-    ldi r18, lo8(SP_MAX)          ; sp > SP_MAX?
-    ldi r19, hi8(SP_MAX)
-    ldi r26, hlo8(SP_MAX)
-    cp r18, r22
-    cpc r19, r23
-    cpc r26, r24
-    cpc r1, r25
-    brge 1f
-    movw r22, r18
-    mov r24, r26
+    /* |sp| <= SP_MAX = 2^22 - 1 by its upper bytes r25:r24: 0:0..0x3F, or 0xFF:0xC0..0xFF but not
+     * -2^22 itself (0xFFC00000); else clamped */
+    tst r25
+    brne 3f
+    cpi r24, 0x40
+    brlo 2f
+    LDI32 r22, r23, r24, r25, SP_MAX
     rjmp 2f
-1:  LDI32 r18, r19, r26, r27, -SP_MAX ; sp < -SP_MAX?
-    cp r22, r18
-    cpc r23, r19
-    cpc r24, r26
-    cpc r25, r27
-    brge 2f
-    movw r22, r18
-    mov r24, r26
+3:  cpi r25, 0xFF
+    brne 4f
+    cpi r24, 0xC0
+    brlo 4f
+    brne 2f
+    mov r18, r22
+    or r18, r23
+    brne 2f
+4:  sbrc r25, 7
+    rjmp 5f
+    LDI32 r22, r23, r24, r25, SP_MAX
+    rjmp 2f
+5:  LDI32 r22, r23, r24, r25, -SP_MAX
 2:  ldd r18, Z + PR_POS_FRAC + 3  ; setpoint = r24:r23:r22:r18
     /* pid_update: prev_err = e = setpoint - y, y = meas*2^8; then the step (pid_step_avr.S's
      * hb_pid_step: p r17:r16, c r15:r14, y r21:r18, e r5:r2) with the period's coefficients;
