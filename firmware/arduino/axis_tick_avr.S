@@ -22,6 +22,7 @@
  */
 #include "avr_fields.h"
 #include "pid_mul_avr.h"
+#include "pid_step_avr.h"
 #include "axis_avr_layout.h"
 
 #define SREG 0x3F
@@ -431,7 +432,12 @@ axis_tick_all:
     mov r19, r6
     mov r20, r7
     mov r21, r8
+#if defined(__AVR_ATmega2560__)
+    PID_STEP_D                    ; (ax->fast: a previous measurement)
+    PID_STEP_U
+#else
     call hb_pid_step
+#endif
     movw r18, r22
     movw r26, r24
 

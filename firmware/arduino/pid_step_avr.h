@@ -1,0 +1,144 @@
+/* pid_step_avr.h -- hb_pid_step's steps (pid_step_avr.S) as assembler macros, for its two uses:
+ * the routine, and on the Mega the assembly tick (axis_tick_avr.S), which expands them in place
+ * after its own fast-path test (that implies a previous measurement): no call, no test.
+ *   PID_STEP_D: with a previous measurement, dy = y - y[k-1], y[k-1] = y, D = sat(a*D - g*dy);
+ *   PID_STEP_U: di, Kp*e, the output with conditional integration and the clamps; u in r25:r22.
+ * Registers as hb_pid_step's: p r17:r16, c r15:r14, y r21:r18, e r5:r2; Z = p after PID_STEP_D.
+ * Their labels are their own (.L...\@). */
+#ifndef PID_STEP_AVR_H
+#define PID_STEP_AVR_H
+#ifdef __ASSEMBLER__
+
+#include "avr_fields.h"
+#include "pid_mul_avr.h"
+
+#define P_OUT_MIN 16 /* offsets in pid_ctrl_t (pid.c's pid_step_avr_layout) */
+#define P_OUT_MAX 20
+#define P_I_MIN 24
+#define P_I_MAX 28
+#define P_INTEG 32
+#define P_DERIV 36
+#define P_PREV_MEAS 40
+#define P_PREV_ERR 44
+#define P_HAS_PREV 48
+#define P_OUT 49
+#define P_C_KP 53
+#define C_POLE 0 /* pid_coef_t c[3], 3 bytes each */
+#define C_DG 3
+#define C_IG 6
+
+.macro PID_STEP_D
+  movw r22, r18              ; dy = y - y[k-1]; y[k-1] = y
+    movw r24, r20
+    SUB32 r22, r23, r24, r25, Z, P_PREV_MEAS
+    ST32 Z, P_PREV_MEAS, r18, r19, r20, r21
+    movw r20, r14
+    subi r20, lo8(-C_DG)
+    sbci r21, hi8(-C_DG)
+    PID_MUL
+    movw r10, r22              ; dg = Kd/(Tf + dt)*dy
+    movw r12, r24
+    movw r30, r16
+    LD32 r22, r23, r24, r25, Z, P_DERIV
+    movw r20, r14              ; + C_POLE
+    PID_MUL
+    sub r22, r10               ; a*D[k-1] - dg (each within +-2^28), saturated
+    sbc r23, r11
+    sbc r24, r12
+    sbc r25, r13
+    cpi r22, 1                 ; > 2^28?
+    cpc r23, r1
+    cpc r24, r1
+    ldi r26, 0x10
+    cpc r25, r26
+    brlt .Lpsd21\@
+    ldi r22, 0
+    ldi r23, 0
+    ldi r24, 0
+    ldi r25, 0x10
+    rjmp .Lpsd2\@
+.Lpsd21\@: cp r22, r1                 ; < -2^28?
+    cpc r23, r1
+    cpc r24, r1
+    ldi r26, 0xF0
+    cpc r25, r26
+    brge .Lpsd2\@
+    ldi r22, 0
+    ldi r23, 0
+    ldi r24, 0
+    ldi r25, 0xF0
+.Lpsd2\@:  movw r30, r16
+    ST32 Z, P_DERIV, r22, r23, r24, r25
+.endm
+
+.macro PID_STEP_U
+  movw r22, r2               ; di = Ki*dt*e, in r13:r10
+    movw r24, r4
+    movw r20, r14
+    subi r20, lo8(-C_IG)
+    sbci r21, hi8(-C_IG)
+    PID_MUL
+    movw r10, r22
+    movw r12, r24
+    movw r22, r2               ; Kp*e
+    movw r24, r4
+    movw r20, r16
+    subi r20, lo8(-P_C_KP)
+    sbci r21, hi8(-P_C_KP)
+    PID_MUL
+    movw r30, r16
+    ADD32 r22, r23, r24, r25, Z, P_INTEG ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
+    ADD32 r22, r23, r24, r25, Z, P_DERIV
+    movw r18, r22              ; u* = u_hold + di in r21:r18
+    movw r20, r24
+    add r18, r10
+    adc r19, r11
+    adc r20, r12
+    adc r21, r13
+    tst r5                     ; windup: u* > out_max with e > 0, or u* < out_min with e < 0
+    brmi .Lpso4\@
+    mov r0, r2
+    or r0, r3
+    or r0, r4
+    or r0, r5
+    breq .Lpso5\@                    ; e = 0
+    RCP32 r18, r19, r20, r21, Z, P_OUT_MAX
+    brge .Lpso5\@                    ; u* <= out_max
+    rjmp .Lwindup\@
+.Lpso4\@:  CP32 r18, r19, r20, r21, Z, P_OUT_MIN
+    brlt .Lwindup\@
+.Lpso5\@:  ADD32 r10, r11, r12, r13, Z, P_INTEG ; I[k] = I[k-1] + di
+    CP32 r10, r11, r12, r13, Z, P_I_MIN
+    brlt .Lpso6\@
+    RCP32 r10, r11, r12, r13, Z, P_I_MAX
+    brge .Lpso8\@                    ; inside the clamp: u* stands
+    LD32 r10, r11, r12, r13, Z, P_I_MAX
+    rjmp .Lpso7\@
+.Lpso6\@:  LD32 r10, r11, r12, r13, Z, P_I_MIN
+.Lpso7\@:  movw r18, r22              ; u* = Kp*e + I[k] + D[k] = u_hold - I[k-1] + I[k]
+    movw r20, r24
+    SUB32 r18, r19, r20, r21, Z, P_INTEG
+    add r18, r10
+    adc r19, r11
+    adc r20, r12
+    adc r21, r13
+.Lpso8\@:  ST32 Z, P_INTEG, r10, r11, r12, r13
+    rjmp .Lclamp\@
+.Lwindup\@:
+    movw r18, r22              ; u* = u_hold, I[k] = I[k-1]
+    movw r20, r24
+.Lclamp\@:                       ; u[k] = u* < out_min ? out_min : u* > out_max ? out_max : u*
+    CP32 r18, r19, r20, r21, Z, P_OUT_MIN
+    brge .Lpso9\@
+    LD32 r18, r19, r20, r21, Z, P_OUT_MIN
+    rjmp .Lpso10\@
+.Lpso9\@:  RCP32 r18, r19, r20, r21, Z, P_OUT_MAX
+    brge .Lpso10\@
+    LD32 r18, r19, r20, r21, Z, P_OUT_MAX
+.Lpso10\@: ST32 Z, P_OUT, r18, r19, r20, r21
+    movw r22, r18
+    movw r24, r20
+.endm
+
+#endif
+#endif
