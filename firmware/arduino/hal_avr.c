@@ -335,13 +335,15 @@ void hal_pwm_write(uint8_t axis, int16_t duty)
 
 /* ---- current and supply sense: one conversion per tick, round robin -------------------------- */
 
+/* the last conversions as read (0..1023), scaled when read (hal_current_read_mA, ...): the tick
+ * only stores them */
 #if CS_CHANNELS > 0
-static int16_t current_mA[BOARD_AXES];
+static uint16_t current_adc[BOARD_AXES];
 #define CS_DIR_BIT(K, OCR, COM, PORT, BIT) _BV(BIT),
 static const uint8_t cs_dir_bit[BOARD_AXES] = {BOARD_AXIS_PINS(CS_DIR_BIT)};
 #undef CS_DIR_BIT
 #endif
-static uint16_t input_dV;
+static uint16_t input_adc;
 /* conversion k of a round: the supply, then the current sense channels (ADC channel = axis) */
 static uint8_t adc_step;
 
@@ -367,15 +369,11 @@ void hal_avr_sense_poll(void)
     if (ADCSRA & _BV(ADSC))
         return;
     uint16_t adc = ADC; /* 0..1023 = 0..5 V */
-    if (adc_step == 0) {
-        /* dV = adc * 5000 mV / 1024 * divider / 100 */
-        input_dV = adc_scale_q10(adc, 50u * HB_VIN_DIVIDER);
-    }
+    if (adc_step == 0)
+        input_adc = adc;
 #if CS_CHANNELS > 0
-    else {
-        /* mA = adc * 5000 mV / 1024 / (mV per A) * 1000 */
-        current_mA[adc_step - 1u] = (int16_t)adc_scale_q10(adc, 5000000ul / HB_CS_MV_PER_A);
-    }
+    else
+        current_adc[adc_step - 1u] = adc;
     adc_step = adc_step < CS_CHANNELS ? (uint8_t)(adc_step + 1u) : 0u;
 #endif
     adc_start(adc_step == 0 ? VIN_CHANNEL : (uint8_t)(adc_step - 1u));
@@ -386,9 +384,10 @@ int16_t hal_current_read_mA(uint8_t axis)
 #if CS_CHANNELS > 0
     if (axis >= HB_AXES)
         return 0;
-    int16_t mA = current_mA[axis];
+    /* mA = adc * 5000 mV / 1024 / (mV per A) * 1000 */
+    int16_t mA = (int16_t)adc_scale_q10(current_adc[axis], 5000000ul / HB_CS_MV_PER_A);
     /* the sense output gives |I|; the bridge's direction gives the sign: IN of the one port, not
-     * a pointer from a table, and small enough for the tick to have it inlined */
+     * a pointer from a table */
     return (CS_DIR_PORT & cs_dir_bit[axis]) ? (int16_t)-mA : mA;
 #else
     (void)axis;
@@ -398,7 +397,8 @@ int16_t hal_current_read_mA(uint8_t axis)
 
 uint16_t hal_input_voltage_read_dV(void)
 {
-    return input_dV;
+    /* dV = adc * 5000 mV / 1024 * divider / 100 */
+    return adc_scale_q10(input_adc, 50u * HB_VIN_DIVIDER);
 }
 
 /* ---- EEPROM ---------------------------------------------------------------------------------- */
