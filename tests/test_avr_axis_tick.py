@@ -67,8 +67,8 @@ static void random_axis(axis_t *ax, float dt)
     ax->pid_origin = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)meas);
 
     vel_est_t *v = &ax->vel;
-    v->x_counts = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
-    v->x_frac = span(16);
+    v->count_ref = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
+    v->r_q16 = pick(8) == 0 ? span(29) : span(17);
     v->w_q18 = pick(8) == 0 ? span(29) : span(22);
     ax->stall_w_q18 = pick(4) == 0 ? (int32_t)(next() >> 1) : 536739; /* 2047.5 counts/s at 1 ms */
     v->dtc.slot[0].dt_s = pick(32) == 0 ? 0.002f : dt; /* = ax->dt_s after any tick ... */

@@ -27,8 +27,8 @@
 #define AX_SHUTDOWN_MASK 41
 /* the parts, and the fields in each, from the part's start */
 #define AX_VEL 86
-#define VEL_X_COUNTS 0
-#define VEL_X_FRAC 4
+#define VEL_COUNT_REF 0
+#define VEL_R_Q16 4
 #define VEL_W_Q18 8
 #define VEL_SLOT0_DT 20
 #define VEL_SLOT0_C 24 /* pid_coef_t[3]: k1*dt, k2*dt^2, 1/(256*dt) */

@@ -13,7 +13,7 @@
  *
  *   profile:   a usual tick left in the phase: x += dx, dx += ddx, v += dv  (profile.c profile_step)
  *   observer:  d = count - x; e = distance to the cell [count, count + 1); x += w + k1*dt*e,
- *              w += k2*dt^2*e (w = v*dt, the travel per tick)           (velocity.c)
+ *              w += k2*dt^2*e (w = v*dt, the travel per tick; x as count_ref + r)  (velocity.c)
  *   PID:       e = r - y; pid_step                                      (pid.c pid_update)
  *   output:    PWM = round(u), clamped to the PWM limit; overload; shutdown  (axis.c)
  *
@@ -32,6 +32,7 @@
 #define SP_MAX 0x3FFFFF          /* (AXIS_PID_IN_MAX >> AXIS_PID_Q) - 1 */
 #define D_MAX 16384              /* VEL_EST_D_MAX_COUNTS */
 #define W_MAX 0x10000000         /* VEL_EST_W_MAX_Q18 */
+#define R_MAX 0x20000000         /* VEL_EST_R_MAX_Q16 */
 #define OVERLOAD_US 1000000      /* AXIS_OVERLOAD_TIME_US */
 
 
@@ -219,41 +220,52 @@ axis_tick_all:
     std Z + PR_POS_COUNTS + 3, r0
 
 .Lobserver:
-    /* d = count - x, clamped to +-D_MAX, then d*2^16 - x_frac (r5:r2, Q16) */
+    /* delta = count - count_ref, clamped to +-D_MAX; d = delta*2^16 - r (r5:r2, Q16; kept in
+     * r17:r14 for the new r); count_ref += delta */
     ZAT AX_VEL
-    LD32 r18, r19, r26, r27, Z, VEL_X_COUNTS
+    LD32 r18, r19, r26, r27, Z, VEL_COUNT_REF
     sub r2, r18
     sbc r3, r19
     sbc r4, r26
     sbc r5, r27
-    ldi r18, hi8(D_MAX)           ; d > D_MAX?
+    ldi r20, hi8(D_MAX)           ; delta > D_MAX? (r27:r26:r19:r18 keep count_ref)
     cp r1, r2
-    cpc r18, r3
+    cpc r20, r3
     cpc r1, r4
     cpc r1, r5
     brge 1f
-    ldi r18, lo8(D_MAX)
-    ldi r19, hi8(D_MAX)
-    movw r2, r18
+    ldi r20, lo8(D_MAX)
+    ldi r21, hi8(D_MAX)
+    movw r2, r20
     rjmp 2f
-1:  ldi r18, hi8(-D_MAX)          ; d < -D_MAX?
+1:  ldi r20, hi8(-D_MAX)          ; delta < -D_MAX?
     cp r2, r1
-    cpc r3, r18
-    ldi r18, 0xFF
-    cpc r4, r18
-    cpc r5, r18
+    cpc r3, r20
+    ldi r20, 0xFF
+    cpc r4, r20
+    cpc r5, r20
     brge 2f
-    ldi r18, lo8(-D_MAX)
-    ldi r19, hi8(-D_MAX)
-    movw r2, r18
-2:  movw r4, r2                   ; d*2^16 (|d| <= 2^14: the low half of d is all of it)
+    ldi r20, lo8(-D_MAX)
+    ldi r21, hi8(-D_MAX)
+    movw r2, r20
+2:  mov r0, r3                    ; count_ref += delta (|delta| <= 2^14: its low half, extended)
+    lsl r0
+    sbc r0, r0
+    add r18, r2
+    adc r19, r3
+    adc r26, r0
+    adc r27, r0
+    ST32 Z, VEL_COUNT_REF, r18, r19, r26, r27
+    movw r4, r2                   ; delta*2^16
     clr r2
     clr r3
-    LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
+    LD32 r18, r19, r26, r27, Z, VEL_R_Q16
     sub r2, r18
     sbc r3, r19
     sbc r4, r26
     sbc r5, r27
+    movw r14, r2
+    movw r16, r4
     /* e = d if d > 0; d + 2^16 if d < -2^16; else 0 */
     cp r1, r2
     cpc r1, r3
@@ -319,66 +331,29 @@ axis_tick_all:
     brge 8f
     LDI32 r22, r23, r24, r25, -W_MAX
 8:  ST32 Z, VEL_W_Q18, r22, r23, r24, r25
-9:
-    /* x_frac += dx; whole counts into x_counts (towards zero) */
-    LD32 r18, r19, r26, r27, Z, VEL_X_FRAC
-    add r18, r10
-    adc r19, r11
-    adc r26, r12
-    adc r27, r13
-    sbrc r27, 7
-    rjmp 10f
-    mov r0, r26                   ; x_frac >= 2^16?
-    or r0, r27
-    breq 12f
-    movw r22, r26                 ; whole = x_frac >> 16 (>= 0)
-    clr r24
-    clr r25
-    clr r26
-    clr r27
-    rjmp 11f
-10: ldi r20, 0xFF                 ; x_frac <= -2^16? (the upper half below 0xFFFF)
-    cpi r26, 0xFF
+9:  /* r = dx - d (x - count_ref after this tick), clamped to +-R_MAX */
+    movw r18, r10
+    movw r26, r12
+    sub r18, r14
+    sbc r19, r15
+    sbc r26, r16
+    sbc r27, r17
+    cp r1, r18                    ; r > R_MAX = 2^29?
+    cpc r1, r19
+    cpc r1, r26
+    ldi r20, 0x20
+    cpc r20, r27
+    brge 7f
+    LDI32 r18, r19, r26, r27, R_MAX
+    rjmp 8f
+7:  cp r18, r1                    ; r < -R_MAX?
+    cpc r19, r1
+    cpc r26, r1
+    ldi r20, 0xE0
     cpc r27, r20
-    brne 9f
-    mov r0, r18                   ; -2^16 itself: x_frac = 0xFFFF0000
-    or r0, r19
-    brne 12f
-9:  NEG32 r18, r19, r26, r27       ; -x_frac
-    movw r22, r26                 ; whole = -((-x_frac) >> 16)
-    clr r24
-    clr r25
-    com r23
-    com r22
-    com r24
-    com r25
-    subi r22, -1
-    sbci r23, -1
-    sbci r24, -1
-    sbci r25, -1
-    clr r26                       ; x_frac = -((-x_frac) mod 2^16)
-    clr r27
-    com r19
-    com r18
-    com r26
-    com r27
-    subi r18, -1
-    sbci r19, -1
-    sbci r26, -1
-    sbci r27, -1
-11: ldd r0, Z + VEL_X_COUNTS
-    add r0, r22
-    std Z + VEL_X_COUNTS, r0
-    ldd r0, Z + VEL_X_COUNTS + 1
-    adc r0, r23
-    std Z + VEL_X_COUNTS + 1, r0
-    ldd r0, Z + VEL_X_COUNTS + 2
-    adc r0, r24
-    std Z + VEL_X_COUNTS + 2, r0
-    ldd r0, Z + VEL_X_COUNTS + 3
-    adc r0, r25
-    std Z + VEL_X_COUNTS + 3, r0
-12: ST32 Z, VEL_X_FRAC, r18, r19, r26, r27
+    brge 8f
+    LDI32 r18, r19, r26, r27, -R_MAX
+8:  ST32 Z, VEL_R_Q16, r18, r19, r26, r27
 
     /* ---- the position PID (pid_update -> pid_step_c) ---- */
     /* setpoint = clamp(x_profile - origin, +-SP_MAX)*2^8 + pos_frac/2^24 */

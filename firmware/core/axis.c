@@ -298,7 +298,7 @@ typedef char axis_tick_avr_layout[
             AXIS_AT(dt_s, AX_DT_S) && AXIS_AT(dt_us, AX_DT_US) &&
             AXIS_AT(stall_w_q18, AX_STALL_W_Q18) &&
             AXIS_AT(cfg.pwm_limit, AX_PWM_LIMIT) && AXIS_AT(cfg.shutdown_mask, AX_SHUTDOWN_MASK) &&
-            AXIS_AT(vel, AX_VEL) && VEL_AT(x_counts, VEL_X_COUNTS) && VEL_AT(x_frac, VEL_X_FRAC) &&
+            AXIS_AT(vel, AX_VEL) && VEL_AT(count_ref, VEL_COUNT_REF) && VEL_AT(r_q16, VEL_R_Q16) &&
             VEL_AT(w_q18, VEL_W_Q18) && VEL_AT(dtc.slot[0].dt_s, VEL_SLOT0_DT) &&
             VEL_AT(dtc.slot[0].c, VEL_SLOT0_C) && AXIS_AT(profile, AX_PROFILE) &&
             PROFILE_AT(pos_counts, PR_POS_COUNTS) && PROFILE_AT(pos_frac, PR_POS_FRAC) &&

@@ -15,8 +15,8 @@ void vel_est_init(vel_est_t *v, int32_t count, float w_rad_s, float zeta)
 
 void vel_est_reset(vel_est_t *v, int32_t count)
 {
-    v->x_counts = count;
-    v->x_frac = Q16 / 2;
+    v->count_ref = count;
+    v->r_q16 = Q16 / 2;
     v->w_q18 = 0;
 }
 
@@ -51,11 +51,11 @@ void vel_est_step(vel_est_t *v, int32_t count, float dt_s)
     const pid_coef_t *c = pid_same_dt(v->dtc.slot[0].dt_s, dt_s) ? v->dtc.slot[0].c
                                                                  : vel_new_dt(v, dt_s);
     // d[k] = count[k] - x[k-1];  e[k] = distance from x[k-1] to the cell [count, count + 1)
-    int32_t d_counts = qdec_delta(count, v->x_counts);
-    d_counts = d_counts > VEL_EST_D_MAX_COUNTS    ? VEL_EST_D_MAX_COUNTS
-               : d_counts < -VEL_EST_D_MAX_COUNTS ? -VEL_EST_D_MAX_COUNTS
-                                                  : d_counts;
-    int32_t d = d_counts * Q16 - v->x_frac;
+    int32_t delta = qdec_delta(count, v->count_ref);
+    delta = delta > VEL_EST_D_MAX_COUNTS    ? VEL_EST_D_MAX_COUNTS
+            : delta < -VEL_EST_D_MAX_COUNTS ? -VEL_EST_D_MAX_COUNTS
+                                            : delta;
+    int32_t d = delta * Q16 - v->r_q16;
     int32_t e = d > 0 ? d : (d < -Q16 ? d + Q16 : 0);
     // x[k] = x[k-1] + w[k-1] + k1*dt*e[k]   (w Q18 -> Q16: w/4 rounded down)
     // w[k] = w[k-1] + k2*dt^2*e[k]
@@ -66,15 +66,11 @@ void vel_est_step(vel_est_t *v, int32_t count, float dt_s)
         v->w_q18 = w > VEL_EST_W_MAX_Q18 ? VEL_EST_W_MAX_Q18
                    : w < -VEL_EST_W_MAX_Q18 ? -VEL_EST_W_MAX_Q18 : w;
     }
-    int32_t x_frac = v->x_frac + dx;
-    if (x_frac >= Q16 || x_frac <= -Q16) { /* move whole counts to the integer part */
-        /* towards zero, as the float version's cast; by shifts, as a 32-bit division is a
-         * ~600-cycle library call on the AVR (|x_frac| < 2^31: the negation is defined) */
-        int32_t whole = x_frac >= 0 ? x_frac >> 16 : -((-x_frac) >> 16);
-        v->x_counts = (int32_t)((uint32_t)v->x_counts + (uint32_t)whole);
-        x_frac -= whole * Q16;
-    }
-    v->x_frac = x_frac;
+    // the new x from the new reference: r[k] = x[k] - count_ref[k] = r[k-1] + dx - delta = dx - d
+    v->count_ref = (int32_t)((uint32_t)v->count_ref + (uint32_t)delta);
+    int32_t r = dx - d;
+    v->r_q16 = r > VEL_EST_R_MAX_Q16 ? VEL_EST_R_MAX_Q16
+               : r < -VEL_EST_R_MAX_Q16 ? -VEL_EST_R_MAX_Q16 : r;
 }
 
 int32_t vel_est_v_q8(const vel_est_t *v)

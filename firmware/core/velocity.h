@@ -24,8 +24,9 @@
  * an edge rate above roughly w/6 counts/s (50 counts/s here; below it the mean is still right but
  * the estimate pulses at each edge).  Constant velocity is tracked without steady-state error.
  *
- * Fixed point (pid.h's products): x is int32 counts + a Q16 fraction, so a multi-turn count loses
- * no precision; the velocity state is w = v*dt, the travel of one tick, in Q18 counts, so that
+ * Fixed point (pid.h's products): x is kept relative to the count, r = x - count in Q16 (the
+ * count of the last update, count_ref), so a multi-turn count loses no precision and x needs no
+ * carrying into an integer part; the velocity state is w = v*dt, the travel of one tick, in Q18 counts, so that
  *   x[k] = x[k-1] + w[k-1] + k1*dt*e[k],   w[k] = w[k-1] + k2*dt^2*e[k]
  * takes no product while the count is inside the cell (e = 0, most ticks when locked) and two
  * otherwise; v = w/dt in Q8 counts/s (the velocity loop's input format, axis.h AXIS_PID_Q) is a
@@ -53,10 +54,13 @@
  * times the seed motor's no-load speed). */
 #define VEL_EST_D_MAX_COUNTS ((int32_t)1 << 14)
 #define VEL_EST_W_MAX_Q18 ((int32_t)1 << 28)
+/* x stays within 8192 counts of count_ref (a glitch's farther estimate is brought in): d and r
+ * stay inside int32 */
+#define VEL_EST_R_MAX_Q16 ((int32_t)1 << 29)
 
 typedef struct {
-    int32_t x_counts; /* estimated position: integer part ... */
-    int32_t x_frac;   /* ... plus fraction in (-1, 1) counts, Q16 */
+    int32_t count_ref; /* the count of the last update (a jump past VEL_EST_D_MAX_COUNTS: less) */
+    int32_t r_q16;     /* estimated position - count_ref, Q16 counts */
     int32_t w_q18;    /* estimated travel per tick, v*dt, Q18 counts */
     float k1, k2;     /* 1/s, 1/s^2 */
     /* c[VEL_C_K1DT] e[Q16 counts] * k1*dt -> Q16 counts, c[VEL_C_K2DT2] e * 4*k2*dt^2 -> Q18
