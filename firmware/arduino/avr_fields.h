@@ -68,6 +68,27 @@
     ldi \d, hhi8(\k)
 .endm
 
+/* a..d = clamp(a..d, -k, k) for k a power of two up to 2^30 (its top byte hhi8(k) nonzero, the
+ * rest 0); t a register of r16..r31 it may use */
+.macro CLAMP_POW2 a, b, c, d, t, k
+    cp r1, \a                     ; > k? (k - x < 0)
+    cpc r1, \b
+    cpc r1, \c
+    ldi \t, hhi8(\k)
+    cpc \t, \d
+    brge .Lcl_lo\@
+    LDI32 \a, \b, \c, \d, \k
+    rjmp .Lcl_end\@
+.Lcl_lo\@:
+    cp \a, r1                     ; < -k?
+    cpc \b, r1
+    cpc \c, r1
+    ldi \t, hhi8(-(\k))
+    cpc \d, \t
+    brge .Lcl_end\@
+    LDI32 \a, \b, \c, \d, -(\k)
+.Lcl_end\@:
+.endm
 /* a..d = -(a..d) (a the low byte) */
 .macro NEG32 a, b, c, d
     com \d

@@ -315,22 +315,8 @@ axis_tick_all:
     PRODUCT AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
     ZAT AX_VEL
     ADD32 r22, r23, r24, r25, Z, VEL_W_Q18
-    cp r1, r22                    ; w > W_MAX = 2^28?
-    cpc r1, r23
-    cpc r1, r24
-    ldi r18, 0x10
-    cpc r18, r25
-    brge 7f
-    LDI32 r22, r23, r24, r25, W_MAX
-    rjmp 8f
-7:  cp r22, r1                    ; w < -W_MAX?
-    cpc r23, r1
-    cpc r24, r1
-    ldi r18, 0xF0
-    cpc r25, r18
-    brge 8f
-    LDI32 r22, r23, r24, r25, -W_MAX
-8:  ST32 Z, VEL_W_Q18, r22, r23, r24, r25
+    CLAMP_POW2 r22, r23, r24, r25, r18, W_MAX
+    ST32 Z, VEL_W_Q18, r22, r23, r24, r25
 9:  /* r = dx - d (x - count_ref after this tick), clamped to +-R_MAX */
     movw r18, r10
     movw r26, r12
@@ -338,22 +324,8 @@ axis_tick_all:
     sbc r19, r15
     sbc r26, r16
     sbc r27, r17
-    cp r1, r18                    ; r > R_MAX = 2^29?
-    cpc r1, r19
-    cpc r1, r26
-    ldi r20, 0x20
-    cpc r20, r27
-    brge 7f
-    LDI32 r18, r19, r26, r27, R_MAX
-    rjmp 8f
-7:  cp r18, r1                    ; r < -R_MAX?
-    cpc r19, r1
-    cpc r26, r1
-    ldi r20, 0xE0
-    cpc r27, r20
-    brge 8f
-    LDI32 r18, r19, r26, r27, -R_MAX
-8:  ST32 Z, VEL_R_Q16, r18, r19, r26, r27
+    CLAMP_POW2 r18, r19, r26, r27, r20, R_MAX
+    ST32 Z, VEL_R_Q16, r18, r19, r26, r27
 
     /* ---- the position PID (pid_update -> pid_step_c) ---- */
     /* setpoint = clamp(x_profile - origin, +-SP_MAX)*2^8 + pos_frac/2^24 */
