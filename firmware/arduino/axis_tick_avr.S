@@ -36,6 +36,15 @@
 #define OVERLOAD_US 1000000      /* AXIS_OVERLOAD_TIME_US */
 
 
+/* the next axis of axis_tick_all (r9 left, Y the one just ticked), or to done when none */
+.macro NEXT_AXIS done
+    dec r9
+    breq \done
+    LD32 r20, r21, r22, r23, Y, AX_DT_S ; dt again: the axis just ticked holds it
+    movw r24, r28
+    subi r24, lo8(-AX_SIZE)
+    sbci r25, hi8(-AX_SIZE)
+.endm
 /* Z = ax + off (a part of the axis) */
 .macro ZAT off
     movw r30, r28
@@ -78,32 +87,41 @@ axis_tick_all:
     movw r22, r20                 ; dt: r21:r18 here, r23:r20 for .Ltick
     movw r20, r18
     tst r9
-    breq 2f
-1:  rcall .Ltick                  ; Y = this axis after
-    dec r9
-    breq 2f
-    LD32 r20, r21, r22, r23, Y, AX_DT_S ; dt again: the axis just ticked holds it
-    movw r24, r28                 ; the next
-    subi r24, lo8(-AX_SIZE)
-    sbci r25, hi8(-AX_SIZE)
+    breq 3f
+    /* the period is checked once for all: a fast axis's last tick was this call's last one,
+     * when the observer of every axis ran (so each observer's slot 0 holds its period) */
+    movw r30, r24
+    subi r30, lo8(-(AX_VEL))
+    sbci r31, hi8(-(AX_VEL))
+    CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
+    brne 2f
+1:  rcall .Ltick_dt               ; Y = this axis after
+    NEXT_AXIS 3f
     rjmp 1b
-2:  RESTORE
+2:  rcall .Ltick                  ; another period: every axis's own check (and axis_tick_c)
+    NEXT_AXIS 3f
+    rjmp 2b
+3:  RESTORE
     ret
 
 /* one axis: r25:r24 ax, r23:r20 dt_s; Y = ax after; the PWM in r25:r24; the registers of SAVE
- * are the caller's to save */
+ * are the caller's to save.  .Ltick_dt: the same when the period is known to be the last tick's */
 .Ltick:
     movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
-
-    /* ---- the checks (nothing written) ---- */
-    ldd r18, Y + AX_FAST          ; the last tick ran the position loop (torque on, a position
-    tst r18                       ; mode: the PID's previous measurement and period slot are it)
-    breq .Lslow
     /* the observer's coefficients are dt's (pid_dt_select's slot 0): the observer runs on every
      * tick, so this is "the last tick's period was dt", ax->dt_s, dt_us and the PID's being its */
     ZAT AX_VEL
     CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
     brne .Lslow
+    rjmp 1f
+.Ltick_dt:
+    movw r28, r24
+1:
+
+    /* ---- the checks (nothing written) ---- */
+    ldd r18, Y + AX_FAST          ; the last tick ran the position loop (torque on, a position
+    tst r18                       ; mode: the PID's previous measurement and period slot are it)
+    breq .Lslow
     rjmp .Lprofile_checks
 .Lslow:
     jmp axis_tick_c               ; (it returns to .Ltick's caller)

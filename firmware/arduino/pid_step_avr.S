@@ -17,8 +17,8 @@
  *   pid_step, avr-gcc's ABI: p in r25:r24, c in r23:r22, y in r21:r18 (e is in p->prev_err),
  *     result in r25:r22; it saves the registers the step uses;
  *   hb_pid_step, for assembly callers that have saved them (axis_tick_avr.S): p in r17:r16, c in
- *     r15:r14, y in r21:r18, e in r5:r2 (and in p->prev_err); result in r25:r22; r10..r13 and the
- *     call-clobbered registers are clobbered, r2..r5 and r14..r17 kept.
+ *     r15:r14, y in r21:r18, e in r5:r2 (and in p->prev_err); result in r25:r22; r6, r7, r10..r13
+ *     and the call-clobbered registers are clobbered, r2..r5 and r14..r17 kept.
  */
 #include "pid_step_avr.h"
 
@@ -26,13 +26,13 @@
     .global pid_step
     .type pid_step, @function
 pid_step:
-    PUSHN r2, r3, r4, r5, r10, r11, r12, r13, r14, r15, r16, r17
+    PUSHN r2, r3, r4, r5, r6, r7, r10, r11, r12, r13, r14, r15, r16, r17
     movw r16, r24
     movw r14, r22
     movw r30, r24
     LD32 r2, r3, r4, r5, Z, P_PREV_ERR
     rcall hb_pid_step
-    POPN r17, r16, r15, r14, r13, r12, r11, r10, r5, r4, r3, r2
+    POPN r17, r16, r15, r14, r13, r12, r11, r10, r7, r6, r5, r4, r3, r2
     ret
     .size pid_step, . - pid_step
 

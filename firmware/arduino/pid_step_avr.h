@@ -3,7 +3,8 @@
  * after its own fast-path test (that implies a previous measurement): no call, no test.
  *   PID_STEP_D: with a previous measurement, dy = y - y[k-1], y[k-1] = y, D = sat(a*D - g*dy);
  *   PID_STEP_U: di, Kp*e, the output with conditional integration and the clamps; u in r25:r22.
- * Registers as hb_pid_step's: p r17:r16, c r15:r14, y r21:r18, e r5:r2; Z = p after PID_STEP_D.
+ * Registers as hb_pid_step's: p r17:r16, c r15:r14, y r21:r18, e r5:r2; Z = p after PID_STEP_D;
+ * PID_STEP_U also clobbers r6, r7 (I[k-1] waits there).
  * Their labels are their own (.L...\@). */
 #ifndef PID_STEP_AVR_H
 #define PID_STEP_AVR_H
@@ -87,7 +88,11 @@
     sbci r21, hi8(-P_C_KP)
     PID_MUL
     movw r30, r16
-    ADD32 r22, r23, r24, r25, Z, P_INTEG ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
+    LD32 r6, r7, r26, r27, Z, P_INTEG ; I[k-1], kept in r27:r26:r7:r6
+    add r22, r6                ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
+    adc r23, r7
+    adc r24, r26
+    adc r25, r27
     ADD32 r22, r23, r24, r25, Z, P_DERIV
     movw r18, r22              ; u* = u_hold + di in r21:r18
     movw r20, r24
@@ -107,7 +112,10 @@
     rjmp .Lwindup\@
 .Lpso4\@:  CP32 r18, r19, r20, r21, Z, P_OUT_MIN
     brlt .Lwindup\@
-.Lpso5\@:  ADD32 r10, r11, r12, r13, Z, P_INTEG ; I[k] = I[k-1] + di
+.Lpso5\@:  add r10, r6                ; I[k] = I[k-1] + di
+    adc r11, r7
+    adc r12, r26
+    adc r13, r27
     CP32 r10, r11, r12, r13, Z, P_I_MIN
     brlt .Lpso6\@
     RCP32 r10, r11, r12, r13, Z, P_I_MAX
@@ -117,7 +125,10 @@
 .Lpso6\@:  LD32 r10, r11, r12, r13, Z, P_I_MIN
 .Lpso7\@:  movw r18, r22              ; u* = Kp*e + I[k] + D[k] = u_hold - I[k-1] + I[k]
     movw r20, r24
-    SUB32 r18, r19, r20, r21, Z, P_INTEG
+    sub r18, r6
+    sbc r19, r7
+    sbc r20, r26
+    sbc r21, r27
     add r18, r10
     adc r19, r11
     adc r20, r12
