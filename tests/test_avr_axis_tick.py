@@ -68,6 +68,10 @@ static void random_axis(axis_t *ax, float dt)
 
     vel_est_t *v = &ax->vel;
     v->count_ref = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)span(pick(2) ? 4 : 16));
+    static const int32_t delta_edge[] = {16384, 16385, -16384, -16385, 65536, -65536, 16383,
+                                         -16383};
+    if (pick(8) == 0) /* the clamp's edges, count - count_ref */
+        v->count_ref = (int32_t)((uint32_t)ax->qdec.count - (uint32_t)delta_edge[pick(8)]);
     v->r_q16 = pick(8) == 0 ? span(29) : span(17);
     v->w_q18 = pick(8) == 0 ? span(29) : span(22);
     ax->stall_w_q18 = pick(4) == 0 ? (int32_t)(next() >> 1) : 536739; /* 2047.5 counts/s at 1 ms */

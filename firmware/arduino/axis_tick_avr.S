@@ -242,31 +242,41 @@ axis_tick_all:
      * r17:r14 for the new r); count_ref += delta */
     ZAT AX_VEL
     LD32 r18, r19, r26, r27, Z, VEL_COUNT_REF
+    movw r10, r2                  ; the count, r13:r10 (until dx)
+    movw r12, r4
     sub r2, r18
     sbc r3, r19
     sbc r4, r26
     sbc r5, r27
-    ldi r20, hi8(D_MAX)           ; delta > D_MAX? (r27:r26:r19:r18 keep count_ref)
-    cp r1, r2
-    cpc r20, r3
-    cpc r1, r4
-    cpc r1, r5
-    brge 1f
-    ldi r20, lo8(D_MAX)
-    ldi r21, hi8(D_MAX)
-    movw r2, r20
+    /* |delta| <= D_MAX = 2^14 by the upper bytes: 0:0 with r3 below 0x40 (or 0x4000 itself), or
+     * 0xFF:0xFF with r3 from 0xC0: then the new count_ref is the count */
+    mov r20, r4
+    or r20, r5
+    brne 5f
+    mov r20, r3
+    cpi r20, 0x40
+    brlo 6f
+    brne 7f
+    tst r2
+    breq 6f
+    rjmp 7f
+5:  mov r20, r4
+    and r20, r5
+    cpi r20, 0xFF
+    brne 7f
+    mov r20, r3
+    cpi r20, 0xC0
+    brlo 7f
+6:  ST32 Z, VEL_COUNT_REF, r10, r11, r12, r13
     rjmp 2f
-1:  ldi r20, hi8(-D_MAX)          ; delta < -D_MAX?
-    cp r2, r1
-    cpc r3, r20
-    ldi r20, 0xFF
-    cpc r4, r20
-    cpc r5, r20
-    brge 2f
+7:  ldi r20, lo8(D_MAX)           ; clamped (only after a glitch): +-D_MAX by delta's sign,
+    ldi r21, hi8(D_MAX)           ; count_ref += it
+    sbrs r5, 7
+    rjmp 8f
     ldi r20, lo8(-D_MAX)
     ldi r21, hi8(-D_MAX)
-    movw r2, r20
-2:  mov r0, r3                    ; count_ref += delta (|delta| <= 2^14: its low half, extended)
+8:  movw r2, r20
+    mov r0, r3                    ; (its low half, extended)
     lsl r0
     sbc r0, r0
     add r18, r2
@@ -274,6 +284,7 @@ axis_tick_all:
     adc r26, r0
     adc r27, r0
     ST32 Z, VEL_COUNT_REF, r18, r19, r26, r27
+2:
     movw r4, r2                   ; delta*2^16
     clr r2
     clr r3
