@@ -40,10 +40,21 @@
 .macro NEXT_AXIS done
     dec r9
     breq \done
-    LD32 r20, r21, r22, r23, Y, AX_DT_S ; dt again: the axis just ticked holds it
-    movw r24, r28
-    subi r24, lo8(-AX_SIZE)
-    sbci r25, hi8(-AX_SIZE)
+    subi r28, lo8(-AX_SIZE)
+    sbci r29, hi8(-AX_SIZE)
+.endm
+/* the tick's period, for axis_tick_c: its registers are busy during the tick */
+.macro STS32 sym, a, b, c, d
+    sts \sym, \a
+    sts \sym + 1, \b
+    sts \sym + 2, \c
+    sts \sym + 3, \d
+.endm
+.macro LDS32 a, b, c, d, sym
+    lds \a, \sym
+    lds \b, \sym + 1
+    lds \c, \sym + 2
+    lds \d, \sym + 3
 .endm
 /* Z = ax + off (a part of the axis) */
 .macro ZAT off
@@ -68,11 +79,17 @@
     POPN r29, r28, r17, r16, r15, r14, r13, r12, r11, r10, r9, r8, r7, r6, r5, r4, r3, r2
 .endm
 
+    .section .bss
+hb_axis_dt:
+    .skip 4
+
     .text
     .global axis_tick
     .type axis_tick, @function
 axis_tick:
     SAVE
+    STS32 hb_axis_dt, r20, r21, r22, r23
+    movw r28, r24
     rcall .Ltick
     RESTORE
     ret
@@ -84,39 +101,35 @@ axis_tick:
 axis_tick_all:
     SAVE
     mov r9, r22
-    movw r22, r20                 ; dt: r21:r18 here, r23:r20 for .Ltick
-    movw r20, r18
+    STS32 hb_axis_dt, r18, r19, r20, r21
+    movw r28, r24
     tst r9
     breq 3f
     /* the period is checked once for all: a fast axis's last tick was this call's last one,
      * when the observer of every axis ran (so each observer's slot 0 holds its period) */
-    movw r30, r24
-    subi r30, lo8(-(AX_VEL))
-    sbci r31, hi8(-(AX_VEL))
-    CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
+    ZAT AX_VEL
+    CP32 r18, r19, r20, r21, Z, VEL_SLOT0_DT
     brne 2f
-1:  rcall .Ltick_dt               ; Y = this axis after
+1:  rcall .Ltick_dt
     NEXT_AXIS 3f
     rjmp 1b
-2:  rcall .Ltick                  ; another period: every axis's own check (and axis_tick_c)
+2:  movw r24, r28                 ; another period: each axis is axis_tick_c's
+    LDS32 r20, r21, r22, r23, hb_axis_dt
+    call axis_tick_c
     NEXT_AXIS 3f
     rjmp 2b
 3:  RESTORE
     ret
 
-/* one axis: r25:r24 ax, r23:r20 dt_s; Y = ax after; the PWM in r25:r24; the registers of SAVE
+/* one axis: Y ax, r23:r20 dt_s (also in hb_axis_dt); the PWM in r25:r24; the registers of SAVE
  * are the caller's to save.  .Ltick_dt: the same when the period is known to be the last tick's */
 .Ltick:
-    movw r28, r24                 ; Y = ax; r25:r24 and r23:r20 stay for axis_tick_c
     /* the observer's coefficients are dt's (pid_dt_select's slot 0): the observer runs on every
      * tick, so this is "the last tick's period was dt", ax->dt_s, dt_us and the PID's being its */
     ZAT AX_VEL
     CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
     brne .Lslow
-    rjmp 1f
 .Ltick_dt:
-    movw r28, r24
-1:
 
     /* ---- the checks (nothing written) ---- */
     ldd r18, Y + AX_FAST          ; the last tick ran the position loop (torque on, a position
@@ -124,15 +137,19 @@ axis_tick_all:
     breq .Lslow
     rjmp .Lprofile_checks
 .Lslow:
+    movw r24, r28
+    LDS32 r20, r21, r22, r23, hb_axis_dt
     jmp axis_tick_c               ; (it returns to .Ltick's caller)
 
 .Lprofile_checks:
-    ZAT AX_PROFILE
+    ZAT AX_PROFILE                ; (Z stays on the profile until its step)
+    set                           ; T: the profile is done (profile_step does nothing)
     ldd r18, Z + PR_DONE
     tst r18
     breq 1f
-    rjmp .Lcount                  ; done: profile_step does nothing
-1:  ldd r18, Z + PR_RUN           ; a usual tick left in the phase (profile_step's count) ...
+    rjmp .Lcount
+1:  clt
+    ldd r18, Z + PR_RUN           ; a usual tick left in the phase (profile_step's count) ...
     ldd r19, Z + PR_RUN + 1
     or r18, r19
     breq .Lslow2
@@ -186,17 +203,15 @@ axis_tick_all:
     std Y + AX_HW_ERROR, r18
 1:
     /* profile_step's usual tick: one fewer left in the phase, the progression's next term */
-    ZAT AX_PROFILE
-    ldd r18, Z + PR_DONE
-    tst r18
-    brne .Lobserver
+    brts .Lobserver               ; done
     ldd r18, Z + PR_RUN
-    ldd r19, Z + PR_RUN + 1
     subi r18, 1
-    sbci r19, 0
     std Z + PR_RUN, r18
-    std Z + PR_RUN + 1, r19
-    ldd r18, Z + PR_PHASE
+    brcc 2f
+    ldd r18, Z + PR_RUN + 1       ; (run > 0: the borrow stops here)
+    dec r18
+    std Z + PR_RUN + 1, r18
+2:  ldd r18, Z + PR_PHASE
     cpi r18, 2
     breq 1f
     movw r24, r30
@@ -436,7 +451,9 @@ axis_tick_all:
     com r25
     neg r24
     sbci r25, -1
-9:  LD32 r22, r23, r20, r21, Y, AX_PWM_LIMIT ; r23:r22 = lim, r20 = shutdown_mask
+9:  ldd r22, Y + AX_PWM_LIMIT     ; r23:r22 = lim, r20 = shutdown_mask
+    ldd r23, Y + AX_PWM_LIMIT + 1
+    ldd r20, Y + AX_SHUTDOWN_MASK
     movw r18, r22                 ; pwm < -lim ? -lim : (pwm > lim ? lim : pwm)
     com r19
     neg r18
