@@ -121,6 +121,11 @@ axis_tick_all:
 3:  RESTORE
     ret
 
+.Lslow:
+    movw r24, r28
+    LDS32 r20, r21, r22, r23, hb_axis_dt
+    jmp axis_tick_c               ; (it returns to .Ltick's caller)
+
 /* one axis: Y ax, r23:r20 dt_s (also in hb_axis_dt); the PWM in r25:r24; the registers of SAVE
  * are the caller's to save.  .Ltick_dt: the same when the period is known to be the last tick's */
 .Ltick:
@@ -135,11 +140,6 @@ axis_tick_all:
     ldd r18, Y + AX_FAST          ; the last tick ran the position loop (torque on, a position
     tst r18                       ; mode: the PID's previous measurement and period slot are it)
     breq .Lslow
-    rjmp .Lprofile_checks
-.Lslow:
-    movw r24, r28
-    LDS32 r20, r21, r22, r23, hb_axis_dt
-    jmp axis_tick_c               ; (it returns to .Ltick's caller)
 
 .Lprofile_checks:
     ZAT AX_PROFILE                ; (Z stays on the profile until its step)
