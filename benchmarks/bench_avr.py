@@ -74,7 +74,7 @@ def _ticks_late(board) -> int:
 
 
 # the tick's routines, one probe at a time (a probe counts the calls it makes): where its cycles go
-TICK_ROUTINES = ("axis_tick_all", "hb_pid_step", "profile_advance")  # (pid_mul is inline there)
+TICK_ROUTINES = ("axis_tick_all", "profile_advance")  # (the PID step and products: inline)
 
 
 def _routine_cycles(elf: str, axes: int, routine: str):
