@@ -1,6 +1,8 @@
 /* axis_avr_layout.h -- byte offsets of the axis_t fields that axis_tick_avr.S reads and writes, on
- * the AVR (avr-gcc: 2-byte enums, no padding).  axis.c checks every one against offsetof() at
- * compile time, so a change of axis.h that moves one fails the AVR build until this follows. */
+ * the AVR (avr-gcc: 2-byte enums, no padding), and those of its parts that the other assembly
+ * reaches (pid_mul_avr.h, pid_step_avr.h, profile_avr.S): one table.  axis.c checks every one
+ * against offsetof() at compile time, so a change of axis.h, pid.h or profile.h that moves one
+ * fails the AVR build until this follows. */
 #ifndef AXIS_AVR_LAYOUT_H
 #define AXIS_AVR_LAYOUT_H
 
@@ -31,8 +33,31 @@
 #define VEL_R_Q16 4
 #define VEL_W_Q18 8
 #define VEL_SLOT0_DT 20
-#define VEL_SLOT0_C 24 /* pid_coef_t[3]: k1*dt, k2*dt^2, 1/(256*dt) */
+#define VEL_SLOT0_C 24 /* pid_coef_t[3]: k1*dt, k2*dt^2, 1/(1024*dt) */
 #define AX_PROFILE (AX_VEL + 20 + PID_DT_SLOTS * 13) /* + sizeof(vel_est_t) */
+#define AX_POS_PID (AX_PROFILE + 114) /* + sizeof(profile_t) */
+/* pid_coef_t */
+#define PID_COEF_M 0
+#define PID_COEF_S 2
+#define PID_COEF_SIZE 3
+/* pid_ctrl_t (pid_step_avr.h) */
+#define P_OUT_MIN 16
+#define P_OUT_MAX 20
+#define P_I_MIN 24
+#define P_I_MAX 28
+#define P_INTEG 32
+#define P_DERIV 36
+#define P_PREV_MEAS 40
+#define P_PREV_ERR 44
+#define P_HAS_PREV 48
+#define P_OUT 49
+#define P_C_KP 53
+#define P_SLOT0_DT 56 /* pid_dt_cache_t slot 0: the period, then its coefficients c[3]: */
+#define P_SLOT0_C 60
+#define C_POLE 0 /* pid_coef_t c[3]: a, Kd/(Tf + dt), Ki*dt */
+#define C_DG 3
+#define C_IG 6
+/* profile_t (profile_avr.S, axis_tick_avr.S) */
 #define PR_POS_COUNTS 0
 #define PR_POS_FRAC 4
 #define PR_VEL_Q8 8
@@ -40,24 +65,10 @@
 #define PR_PHASE 13
 #define PR_RUN 30
 #define PR_INC_DT_US 34
-#define PR_DX 38 /* profile_q32_t: counts, then frac */
+#define PR_DX 38 /* profile_q32_t: counts, then frac (PR_Q32_FRAC) */
 #define PR_DDX 46
 #define PR_DV_Q8 54
-#define AX_POS_PID (AX_PROFILE + 114) /* + sizeof(profile_t) */
-#define PID_OUT_MIN 16
-#define PID_OUT_MAX 20
-#define PID_I_MIN 24
-#define PID_I_MAX 28
-#define PID_INTEG 32
-#define PID_DERIV 36
-#define PID_PREV_MEAS 40
-#define PID_PREV_ERR 44
-#define PID_HAS_PREV 48
-#define PID_OUT 49
-#define PID_C_KP 53
-#define PID_SLOT0_DT 56
-#define PID_SLOT0_C 60 /* pid_coef_t[3]: a, Kd/(Tf + dt), Ki*dt */
-#define PID_COEF_SIZE 3
+#define PR_Q32_FRAC 4
 /* sizeof(axis_t): the two PIDs (pid_ctrl_t) and the velocity ramp, stopped and the goals after */
 #define AX_SIZE (AX_POS_PID + 2 * (56 + PID_DT_SLOTS * 13) + 19)
 

@@ -23,6 +23,7 @@
 #include "avr_fields.h"
 #include "pid_mul_avr.h"
 #include "pid_step_avr.h"
+#include "profile_avr.h"
 #include "axis_avr_layout.h"
 
 #define SREG 0x3F
@@ -219,38 +220,7 @@ axis_tick_all:
     rjmp .Lobserver
 1:  /* cruise: x += dx only.  profile_enter makes ddx and dv of phase 2 exactly 0 (a = 0:
      * q32_from(0), q8_from(0)), so the other two sums of profile_advance change nothing */
-    ldd r18, Z + PR_DX + 4        ; the fraction ...
-    ldd r0, Z + PR_POS_FRAC
-    add r0, r18
-    std Z + PR_POS_FRAC, r0
-    ldd r18, Z + PR_DX + 5
-    ldd r0, Z + PR_POS_FRAC + 1
-    adc r0, r18
-    std Z + PR_POS_FRAC + 1, r0
-    ldd r18, Z + PR_DX + 6
-    ldd r0, Z + PR_POS_FRAC + 2
-    adc r0, r18
-    std Z + PR_POS_FRAC + 2, r0
-    ldd r18, Z + PR_DX + 7
-    ldd r0, Z + PR_POS_FRAC + 3
-    adc r0, r18
-    std Z + PR_POS_FRAC + 3, r0
-    ldd r18, Z + PR_DX            ; ... carries into the counts
-    ldd r0, Z + PR_POS_COUNTS
-    adc r0, r18
-    std Z + PR_POS_COUNTS, r0
-    ldd r18, Z + PR_DX + 1
-    ldd r0, Z + PR_POS_COUNTS + 1
-    adc r0, r18
-    std Z + PR_POS_COUNTS + 1, r0
-    ldd r18, Z + PR_DX + 2
-    ldd r0, Z + PR_POS_COUNTS + 2
-    adc r0, r18
-    std Z + PR_POS_COUNTS + 2, r0
-    ldd r18, Z + PR_DX + 3
-    ldd r0, Z + PR_POS_COUNTS + 3
-    adc r0, r18
-    std Z + PR_POS_COUNTS + 3, r0
+    PROFILE_X_PLUS_DX
 
 .Lobserver:
     /* delta = count - count_ref, clamped to +-D_MAX; d = delta*2^16 - r (r5:r2, Q16; kept in
@@ -413,10 +383,10 @@ axis_tick_all:
     sub r3, r6
     sbc r4, r7
     sbc r5, r8
-    ST32 Z, PID_PREV_ERR, r2, r3, r4, r5
+    ST32 Z, P_PREV_ERR, r2, r3, r4, r5
     movw r16, r30
     movw r14, r30
-    ldi r18, PID_SLOT0_C
+    ldi r18, P_SLOT0_C
     add r14, r18
     adc r15, r1
     clr r18

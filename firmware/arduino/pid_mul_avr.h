@@ -7,10 +7,10 @@
  * its exits jump to the local label 98, which a caller must not use. */
 #ifndef PID_MUL_AVR_H
 #define PID_MUL_AVR_H
-#ifdef __ASSEMBLER__
 
-#define PID_COEF_M 0 /* offsets in pid_coef_t */
-#define PID_COEF_S 2
+#include "axis_avr_layout.h" /* pid_coef_t: PID_COEF_M, PID_COEF_S */
+
+#ifdef __ASSEMBLER__
 
 .macro PID_MUL_INLINE
     movw r30, r20

@@ -8,25 +8,13 @@
  * Their labels are their own (.L...\@). */
 #ifndef PID_STEP_AVR_H
 #define PID_STEP_AVR_H
+
+#include "axis_avr_layout.h" /* the offsets in pid_ctrl_t (P_...) */
+
 #ifdef __ASSEMBLER__
 
 #include "avr_fields.h"
 #include "pid_mul_avr.h"
-
-#define P_OUT_MIN 16 /* offsets in pid_ctrl_t (pid.c's pid_step_avr_layout) */
-#define P_OUT_MAX 20
-#define P_I_MIN 24
-#define P_I_MAX 28
-#define P_INTEG 32
-#define P_DERIV 36
-#define P_PREV_MEAS 40
-#define P_PREV_ERR 44
-#define P_HAS_PREV 48
-#define P_OUT 49
-#define P_C_KP 53
-#define C_POLE 0 /* pid_coef_t c[3], 3 bytes each */
-#define C_DG 3
-#define C_IG 6
 
 .macro PID_STEP_D
   movw r22, r18              ; dy = y - y[k-1]; y[k-1] = y

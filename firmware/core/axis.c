@@ -283,7 +283,8 @@ void axis_tick_all(axis_t *axes, uint8_t n, float dt_s)
 }
 #else
 #include "axis_avr_layout.h"
-/* axis_tick_avr.S reaches the axis at these offsets (a negative array size if one moved) */
+/* the AVR's assembly (axis_tick_avr.S, pid_step_avr.S, pid_mul_avr.S, profile_avr.S) reaches the
+ * axis and its parts at these offsets (a negative array size if one moved) */
 #define AXIS_AT(field, off) (offsetof(axis_t, field) == (off))
 #define VEL_AT(field, off) (offsetof(vel_est_t, field) == (off))
 #define PROFILE_AT(field, off) (offsetof(profile_t, field) == (off))
@@ -306,14 +307,16 @@ typedef char axis_tick_avr_layout[
             PROFILE_AT(phase, PR_PHASE) && PROFILE_AT(run, PR_RUN) &&
             PROFILE_AT(inc_dt_us, PR_INC_DT_US) && PROFILE_AT(dx, PR_DX) &&
             PROFILE_AT(ddx, PR_DDX) && PROFILE_AT(dv_q8, PR_DV_Q8) &&
-            AXIS_AT(pos_pid, AX_POS_PID) && PID_AT(out_min, PID_OUT_MIN) &&
-            PID_AT(out_max, PID_OUT_MAX) && PID_AT(i_min, PID_I_MIN) && PID_AT(i_max, PID_I_MAX) &&
-            PID_AT(integ, PID_INTEG) && PID_AT(deriv, PID_DERIV) &&
-            PID_AT(prev_meas, PID_PREV_MEAS) && PID_AT(prev_err, PID_PREV_ERR) &&
-            PID_AT(has_prev, PID_HAS_PREV) && PID_AT(out, PID_OUT) && PID_AT(c_kp, PID_C_KP) &&
-            PID_AT(dtc.slot[0].dt_s, PID_SLOT0_DT) && PID_AT(dtc.slot[0].c, PID_SLOT0_C) &&
-            sizeof(pid_coef_t) == PID_COEF_SIZE && VEL_C_K1DT == 0 && VEL_C_K2DT2 == 1 &&
-            PID_C_POLE == 0 && PID_C_DG == 1 && PID_C_IG == 2
+            PROFILE_AT(dx.frac, PR_DX + PR_Q32_FRAC) && AXIS_AT(pos_pid, AX_POS_PID) &&
+            PID_AT(out_min, P_OUT_MIN) && PID_AT(out_max, P_OUT_MAX) && PID_AT(i_min, P_I_MIN) &&
+            PID_AT(i_max, P_I_MAX) && PID_AT(integ, P_INTEG) && PID_AT(deriv, P_DERIV) &&
+            PID_AT(prev_meas, P_PREV_MEAS) && PID_AT(prev_err, P_PREV_ERR) &&
+            PID_AT(has_prev, P_HAS_PREV) && PID_AT(out, P_OUT) && PID_AT(c_kp, P_C_KP) &&
+            PID_AT(dtc.slot[0].dt_s, P_SLOT0_DT) && PID_AT(dtc.slot[0].c, P_SLOT0_C) &&
+            sizeof(pid_coef_t) == PID_COEF_SIZE && offsetof(pid_coef_t, m) == PID_COEF_M &&
+            offsetof(pid_coef_t, s) == PID_COEF_S && VEL_C_K1DT == 0 && VEL_C_K2DT2 == 1 &&
+            C_POLE == PID_C_POLE * PID_COEF_SIZE && C_DG == PID_C_DG * PID_COEF_SIZE &&
+            C_IG == PID_C_IG * PID_COEF_SIZE
         ? 1
         : -1];
 #endif

@@ -258,21 +258,6 @@ int32_t pid_step(pid_ctrl_t *p, const pid_coef_t *c, int32_t measurement)
 {
     return pid_step_c(p, c, measurement);
 }
-#else
-/* pid_step_avr.S reaches the state at these offsets (a negative array size if one moved) */
-typedef char pid_step_avr_layout[offsetof(pid_ctrl_t, out_min) == 16 &&
-                                         offsetof(pid_ctrl_t, out_max) == 20 &&
-                                         offsetof(pid_ctrl_t, i_min) == 24 &&
-                                         offsetof(pid_ctrl_t, i_max) == 28 &&
-                                         offsetof(pid_ctrl_t, integ) == 32 &&
-                                         offsetof(pid_ctrl_t, deriv) == 36 &&
-                                         offsetof(pid_ctrl_t, prev_meas) == 40 &&
-                                         offsetof(pid_ctrl_t, prev_err) == 44 &&
-                                         offsetof(pid_ctrl_t, has_prev) == 48 &&
-                                         offsetof(pid_ctrl_t, out) == 49 &&
-                                         offsetof(pid_ctrl_t, c_kp) == 53 && sizeof(pid_coef_t) == 3
-                                     ? 1
-                                     : -1];
 #endif
 
 /* A period no slot holds: its coefficients, then the step (out of pid_update, whose usual path

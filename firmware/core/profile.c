@@ -182,17 +182,6 @@ void profile_advance(profile_t *p)
 {
     profile_advance_c(p);
 }
-#else
-/* profile_avr.S reaches the state at these offsets (a negative array size if one moved) */
-typedef char profile_avr_layout[offsetof(profile_t, pos_counts) == 0 &&
-                                        offsetof(profile_t, pos_frac) == 4 &&
-                                        offsetof(profile_t, vel_q8) == 8 &&
-                                        offsetof(profile_t, dx) == 38 &&
-                                        offsetof(profile_t, ddx) == 46 &&
-                                        offsetof(profile_t, dv_q8) == 54 &&
-                                        offsetof(profile_q32_t, frac) == 4
-                                    ? 1
-                                    : -1];
 #endif
 
 /* Phase at t_us: 1 accelerate (or brake to vc), 2 cruise, 3 brake, 4 done. */
