@@ -63,13 +63,6 @@
     subi r30, lo8(-(\off))
     sbci r31, hi8(-(\off))
 .endm
-/* r25:r22 = pid_mul(r25:r22, coefficient at ax + off) (pid_mul_avr.h: inline on the Mega) */
-.macro PRODUCT off
-    movw r20, r28
-    subi r20, lo8(-(\off))
-    sbci r21, hi8(-(\off))
-    PID_MUL
-.endm
 /* the call-saved registers this uses (r5:r2 the count, then the observer's e, then the PID's;
  * r8:r6 the shaft from the PID's origin; r9 the axes left; r13:r10 the observer's dx, then
  * hb_pid_step's; r17:r14 dt_us, then hb_pid_step's pointers; Y the axis) */
@@ -319,14 +312,14 @@ axis_tick_all:
     rjmp 9f                       ; e = 0 (the inline products are beyond a branch's reach)
 10: movw r22, r2
     movw r24, r4
-    PRODUCT AX_VEL + VEL_SLOT0_C
+    PID_MUL_AT r28, AX_VEL + VEL_SLOT0_C
     add r10, r22
     adc r11, r23
     adc r12, r24
     adc r13, r25
     movw r22, r2
     movw r24, r4
-    PRODUCT AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
+    PID_MUL_AT r28, AX_VEL + VEL_SLOT0_C + PID_COEF_SIZE
     ZAT AX_VEL
     ADD32 r22, r23, r24, r25, Z, VEL_W_Q18
     CLAMP_POW2 r22, r23, r24, r25, r18, W_MAX

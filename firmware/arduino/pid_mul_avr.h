@@ -379,6 +379,17 @@
 98:
 .endm
 
+/* r25:r22 = pid_mul(r25:r22, the coefficient at base + off), base a register pair (its low
+ * register named: r28 for Y, r14, r16 ...) */
+.macro PID_MUL_AT base, off
+    movw r20, \base
+.if \off
+    subi r20, lo8(-(\off))
+    sbci r21, hi8(-(\off))
+.endif
+    PID_MUL
+.endm
+
 /* r25:r22 = pid_mul(r25:r22, c in r21:r20): inline on the Mega, a call on the Uno */
 .macro PID_MUL
 #if defined(__AVR_ATmega2560__)

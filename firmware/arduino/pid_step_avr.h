@@ -21,16 +21,12 @@
     movw r24, r20
     SUB32 r22, r23, r24, r25, Z, P_PREV_MEAS
     ST32 Z, P_PREV_MEAS, r18, r19, r20, r21
-    movw r20, r14
-    subi r20, lo8(-C_DG)
-    sbci r21, hi8(-C_DG)
-    PID_MUL
+    PID_MUL_AT r14, C_DG
     movw r10, r22              ; dg = Kd/(Tf + dt)*dy
     movw r12, r24
     movw r30, r16
     LD32 r22, r23, r24, r25, Z, P_DERIV
-    movw r20, r14              ; + C_POLE
-    PID_MUL
+    PID_MUL_AT r14, C_POLE
     sub r22, r10               ; a*D[k-1] - dg (each within +-2^28), saturated
     sbc r23, r11
     sbc r24, r12
@@ -63,18 +59,12 @@
 .macro PID_STEP_U
   movw r22, r2               ; di = Ki*dt*e, in r13:r10
     movw r24, r4
-    movw r20, r14
-    subi r20, lo8(-C_IG)
-    sbci r21, hi8(-C_IG)
-    PID_MUL
+    PID_MUL_AT r14, C_IG
     movw r10, r22
     movw r12, r24
     movw r22, r2               ; Kp*e
     movw r24, r4
-    movw r20, r16
-    subi r20, lo8(-P_C_KP)
-    sbci r21, hi8(-P_C_KP)
-    PID_MUL
+    PID_MUL_AT r16, P_C_KP
     movw r30, r16
     LD32 r6, r7, r26, r27, Z, P_INTEG ; I[k-1], kept in r27:r26:r7:r6
     add r22, r6                ; u_hold = Kp*e + I[k-1] + D[k] in r25:r22
