@@ -8,7 +8,9 @@ avr tests skip with the reason.
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -42,3 +44,29 @@ def requires_avr():
     """A skipif mark: the test needs the avr tier."""
     reason = avr_unavailable()
     return pytest.mark.skipif(reason is not None, reason=reason or "")
+
+
+def u32(board, name: str) -> int:
+    """The uint32 global `name` of the program the board runs."""
+    return struct.unpack("<I", board.peek(board.symbol(name), 4))[0]
+
+
+@contextmanager
+def check_program(tmp_path, source: str, sources, flags=(), max_s: float = 40.0):
+    """A C check program for the ATmega2560 (source, with the firmware sources it needs) built with
+    avr-gcc and run in the avr tier until it sets its hb_done; yields the board, to read its
+    globals."""
+    from sim_device.avr import AvrBoard
+
+    src = tmp_path / "check.c"
+    src.write_text(source)
+    elf = tmp_path / "check.elf"
+    subprocess.run(["avr-gcc", "-mmcu=atmega2560", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
+                    *flags, str(src), *map(str, sources), "-lm", "-o", str(elf)], check=True)
+    with AvrBoard(axes=1, elf=elf) as board:
+        for _ in range(round(max_s / 0.2)):
+            if u32(board, "hb_done"):
+                break
+            board.step(0.2)
+        assert u32(board, "hb_done") == 1
+        yield board

@@ -31,3 +31,15 @@ def packet(dxl_id: int, inst: int, params: bytes = b"") -> bytes:
     body = stuff(bytes([inst]) + params)
     head = HEADER + bytes([dxl_id]) + struct.pack("<H", len(body) + 2) + body
     return head + struct.pack("<H", crc16(head))
+
+
+BROADCAST = 0xFE
+SYNC_WRITE = 0x83
+
+
+def sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
+    """A SYNC_WRITE of one item to several IDs, each value little-endian in size bytes."""
+    params = struct.pack("<HH", addr, size)
+    for dxl_id, value in values.items():
+        params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=value < 0)
+    return packet(BROADCAST, SYNC_WRITE, params)

@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from dxl_wire import sync_write
 
 from motor_models.arm_plant import simulate_arm_reference
 from motor_models.dc_motor import Gearbox
@@ -114,15 +115,6 @@ def test_friction_holds_a_shaft_below_breakaway_and_lets_it_go_above():
     assert q[-1, 0] > 1e-5 and qd[-1, 0] > 0.0
 
 
-def _sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
-    from host.dynamixel import protocol as dxl
-
-    params = addr.to_bytes(2, "little") + size.to_bytes(2, "little")
-    for i, v in values.items():
-        params += bytes([i]) + v.to_bytes(size, "little", signed=True)
-    return dxl.build_packet(dxl.BROADCAST_ID, dxl.SYNC_WRITE, params)
-
-
 def test_on_the_board_gravity_pulls_an_unpowered_arm_down_and_the_firmware_holds_it():
     model = load_robot_model("seed3dof")
     with robot_board(model) as board:
@@ -133,7 +125,7 @@ def test_on_the_board_gravity_pulls_an_unpowered_arm_down_and_the_firmware_holds
         assert q[0] == 0.0  # the base axis is vertical: nothing pulls it
         assert board.axis_state(1).present_position < -50  # the firmware saw it go
     with robot_board(model) as board:
-        board.write(_sync_write(64, 1, {1: 1, 2: 1, 3: 1}))  # torque on, position mode at 0
+        board.write(sync_write(64, 1, {1: 1, 2: 1, 3: 1}))  # torque on, position mode at 0
         board.step(3.0)
         q, _ = board.arm_joints()
         assert np.max(np.abs(q)) < 2e-4  # back at the goal within a few counts
@@ -162,10 +154,10 @@ def _closed_loop_move(physics_dt_s: float) -> np.ndarray:
     model = load_robot_model("seed3dof")
     samples = []
     with robot_board(model, physics_dt_s=physics_dt_s) as board:
-        board.write(_sync_write(108, 4, dict.fromkeys((1, 2, 3), 200_000)))
-        board.write(_sync_write(112, 4, dict.fromkeys((1, 2, 3), 50_000)))
-        board.write(_sync_write(64, 1, dict.fromkeys((1, 2, 3), 1)))
-        board.write(_sync_write(116, 4, {1: 20_000, 2: 60_000, 3: -40_000}))
+        board.write(sync_write(108, 4, dict.fromkeys((1, 2, 3), 200_000)))
+        board.write(sync_write(112, 4, dict.fromkeys((1, 2, 3), 50_000)))
+        board.write(sync_write(64, 1, dict.fromkeys((1, 2, 3), 1)))
+        board.write(sync_write(116, 4, {1: 20_000, 2: 60_000, 3: -40_000}))
         for _ in range(1500):
             board.step(1e-3)
             samples.append([board.axis_state(k).present_position for k in range(3)])

@@ -7,7 +7,6 @@ the firmware holds it, a profile move ends where the native tier's does, and `hi
 from __future__ import annotations
 
 import json
-import struct
 import subprocess
 import sys
 
@@ -15,13 +14,12 @@ import numpy as np
 import pytest
 from avr_support import ROOT, requires_avr
 from conftest import start_emulator
-from dxl_wire import packet
+from dxl_wire import sync_write
 
 from motor_models.robot import load_robot_model
 
 pytestmark = requires_avr()
 
-SYNC_WRITE = 0x83
 TORQUE_ENABLE, PROFILE_ACCELERATION, GOAL_POSITION = 64, 108, 116
 IDS = (1, 2, 3)
 # goals (counts at the motor shafts) of a move against gravity: the shoulder lifts, the elbow
@@ -29,13 +27,6 @@ IDS = (1, 2, 3)
 GOALS = {1: 20_000, 2: 60_000, 3: -40_000}
 PROFILE_ACC_CPS2, PROFILE_VEL_CPS = 200_000, 50_000
 FINAL_TOL_COUNTS = 16  # the two tiers' end positions, as tests/test_avr_tier.py's sequence
-
-
-def _sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
-    params = struct.pack("<HH", addr, size)
-    for dxl_id, value in values.items():
-        params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=True)
-    return packet(0xFE, SYNC_WRITE, params)
 
 
 def _seed_board(tier: str):
@@ -56,9 +47,9 @@ def _move(board, seconds: float) -> np.ndarray:
     for addr, size, value in ((PROFILE_ACCELERATION, 4, PROFILE_ACC_CPS2),
                               (PROFILE_ACCELERATION + 4, 4, PROFILE_VEL_CPS),
                               (TORQUE_ENABLE, 1, 1)):
-        board.write(_sync_write(addr, size, dict.fromkeys(IDS, value)))
+        board.write(sync_write(addr, size, dict.fromkeys(IDS, value)))
         board.step(0.005)
-    board.write(_sync_write(GOAL_POSITION, 4, GOALS))
+    board.write(sync_write(GOAL_POSITION, 4, GOALS))
     samples = []
     for _ in range(round(seconds / 0.01)):
         board.step(0.01)

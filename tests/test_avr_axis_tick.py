@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import re
 import struct
-import subprocess
 
-from avr_support import ROOT, requires_avr
+from avr_support import ROOT, check_program, requires_avr
+from avr_support import u32 as read_u32
+from dxl_wire import sync_write
 
 pytestmark = requires_avr()
 
@@ -187,29 +188,16 @@ int main(void)
 
 
 def test_axis_tick_assembly_leaves_the_state_axis_tick_c_leaves(tmp_path):
-    from sim_device.avr import AvrBoard
-
-    src = tmp_path / "axis_tick_check.c"
-    src.write_text(AXIS_TICK_CHECK_C)
-    elf = tmp_path / "axis_tick_check.elf"
     core = ROOT / "firmware" / "core"
-    subprocess.run(["avr-gcc", "-mmcu=atmega2560", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
-                    "-include", str(ROOT / "firmware" / "arduino" / "board_config.h"),
-                    f"-I{core}", f"-I{ROOT}/firmware/hal", f"-I{ROOT}/firmware/arduino", str(src),
-                    *(str(core / f) for f in ("axis.c", "pid.c", "profile.c", "velocity.c",
-                                              "quadrature.c")),
-                    *map(str, sorted((ROOT / "firmware" / "arduino").glob("*.S"))), "-lm",
-                    "-o", str(elf)],
-                   check=True)
-    with AvrBoard(axes=1, elf=elf) as board:
+    flags = ["-include", str(ROOT / "firmware" / "arduino" / "board_config.h"), f"-I{core}",
+             f"-I{ROOT}/firmware/hal", f"-I{ROOT}/firmware/arduino"]
+    sources = [*(core / f for f in ("axis.c", "pid.c", "profile.c", "velocity.c", "quadrature.c")),
+               *sorted((ROOT / "firmware" / "arduino").glob("*.S"))]
+    with check_program(tmp_path, AXIS_TICK_CHECK_C, sources, flags) as board:
         def u32(name: str) -> int:
-            return struct.unpack("<I", board.peek(board.symbol(name), 4))[0]
+            return read_u32(board, name)
 
-        for _ in range(200):
-            if u32("hb_done"):
-                break
-            board.step(0.2)
-        assert u32("hb_done") == 1 and u32("hb_checked") == N
+        assert u32("hb_checked") == N
         bad = u32("hb_bad")
         k, off = struct.unpack("<HH", board.peek(board.symbol("hb_bad_k"), 2)
                                + board.peek(board.symbol("hb_bad_off"), 2))
@@ -225,15 +213,6 @@ def test_axis_tick_assembly_leaves_the_state_axis_tick_c_leaves(tmp_path):
 # the offsets the assembly uses (plain numbers; the Mega keeps two dt slots)
 LAYOUT = {m[1]: int(m[2]) for m in re.finditer(
     r"#define (\w+) (\d+)\b", (ROOT / "firmware/arduino/axis_avr_layout.h").read_text())}
-
-
-def _sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
-    from host.dynamixel import protocol as dxl
-
-    params = struct.pack("<HH", addr, size)
-    for dxl_id, value in values.items():
-        params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=value < 0)
-    return dxl.build_packet(dxl.BROADCAST_ID, dxl.SYNC_WRITE, params)
 
 
 def test_a_late_loop_runs_the_missed_periods_one_by_one():
@@ -252,14 +231,14 @@ def test_a_late_loop_runs_the_missed_periods_one_by_one():
     ids = (1, 2, 3)
     with AvrBoard(axes=3) as b:
         for addr, size, value in ((108, 4, 200_000), (112, 4, 20_000), (64, 1, 1)):
-            b.write(_sync_write(addr, size, {i: value for i in ids}))
+            b.write(sync_write(addr, size, {i: value for i in ids}))
             b.step(0.005)
         b.step(0.02)
         late0 = struct.unpack("<H", b.peek(b.symbol("hb_ticks_late"), 2))[0]
         ms0 = realtime_ms(b)
         b.probe(0, "pid_coef")  # (one probe at a time: an active one hides the others' calls)
         for k in range(8):
-            b.write(_sync_write(116, 4, {i: (4000 if k % 2 == 0 else -4000) * i for i in ids}))
+            b.write(sync_write(116, 4, {i: (4000 if k % 2 == 0 else -4000) * i for i in ids}))
             b.step(0.05)
         coefs = b.probe_stats(0)
         b.probe(0, None)

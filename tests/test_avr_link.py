@@ -11,16 +11,15 @@ import struct
 
 import pytest
 from avr_support import ROOT, requires_avr
-from dxl_wire import packet
+from dxl_wire import BROADCAST, packet, sync_write
 
 from host.control_table import ITEMS
 from sim_device.avr.board import BOARDS
 
 pytestmark = requires_avr()
 
-BROADCAST = 0xFE
 PING, READ, WRITE, REG_WRITE, ACTION, FACTORY_RESET, REBOOT = 1, 2, 3, 4, 5, 6, 8
-SYNC_READ, SYNC_WRITE, BULK_READ, BULK_WRITE = 0x82, 0x83, 0x92, 0x93
+SYNC_READ, BULK_READ, BULK_WRITE = 0x82, 0x92, 0x93
 F_CPU = 16_000_000
 BYTE_S = 10 / 1_000_000  # 8N1 at the default 1 Mbit/s
 
@@ -29,13 +28,6 @@ def board(name: str):
     from sim_device.avr import AvrBoard
 
     return AvrBoard(axes=BOARDS[name].axes, elf=BOARDS[name].elf)
-
-
-def sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
-    params = struct.pack("<HH", addr, size)
-    for dxl_id, value in values.items():
-        params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=value < 0)
-    return packet(BROADCAST, SYNC_WRITE, params)
 
 
 def read(b, dxl_id: int, addr: int, size: int) -> int:

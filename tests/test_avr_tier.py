@@ -8,10 +8,10 @@ cannot keep up, and one goal sequence on both tiers.
 from __future__ import annotations
 
 import struct
-import subprocess
 
 import numpy as np
-from avr_support import ROOT, requires_avr
+from avr_support import ROOT, check_program, requires_avr
+from avr_support import u32 as read_u32
 from conftest import start_emulator
 from dxl_wire import packet
 
@@ -310,27 +310,15 @@ def test_pid_assembly_equals_the_c_form(tmp_path):
     for any m < 2^15, and pid_mul_c's result on the coefficients pid_coef makes (pid.c's C form
     is held to the 64-bit product in tests/c/test_pid.c); pid_step_avr.S on random states
     leaves the state pid_step_c leaves, profile_avr.S the state profile_advance_c leaves."""
-    from sim_device.avr import AvrBoard
-
-    src = tmp_path / "pid_mul_check.c"
-    src.write_text(PID_MUL_CHECK_C)
-    elf = tmp_path / "pid_mul_check.elf"
-    subprocess.run(["avr-gcc", "-mmcu=atmega2560", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
-                    f"-I{ROOT}/firmware/core", str(src), f"{ROOT}/firmware/core/pid.c",
-                    f"{ROOT}/firmware/core/profile.c",
-                    *(str(ROOT / "firmware" / "arduino" / f)
-                      for f in ("pid_mul_avr.S", "pid_step_avr.S", "profile_avr.S")), "-lm",
-                    "-o", str(elf)],
-                   check=True)
-    with AvrBoard(axes=1, elf=elf) as board:
+    sources = [ROOT / "firmware" / "core" / f for f in ("pid.c", "profile.c")] + [
+        ROOT / "firmware" / "arduino" / f for f in ("pid_mul_avr.S", "pid_step_avr.S",
+                                                    "profile_avr.S")]
+    with check_program(tmp_path, PID_MUL_CHECK_C, sources, [f"-I{ROOT}/firmware/core"],
+                       max_s=20.0) as board:
         def u32(name: str) -> int:
-            return struct.unpack("<I", board.peek(board.symbol(name), 4))[0]
+            return read_u32(board, name)
 
-        for _ in range(100):
-            if u32("hb_done"):
-                break
-            board.step(0.2)
-        assert u32("hb_done") == 1 and u32("hb_checked") == 3000
+        assert u32("hb_checked") == 3000
         bad = u32("hb_bad")
         assert bad == 0, (f"{bad} wrong, e.g. x={u32('hb_bad_x')}, coef bytes "
                           f"{board.peek(board.symbol('hb_bad_c'), 3).hex()}, got "

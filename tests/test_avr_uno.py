@@ -11,8 +11,8 @@ import struct
 
 import pytest
 from avr_support import requires_avr
-from dxl_wire import crc16, packet
-from test_avr_link import BROADCAST, BYTE_S, F_CPU, SYNC_READ, board, lost_bytes, read, sync_write
+from dxl_wire import BROADCAST, crc16, packet, sync_write
+from test_avr_link import BYTE_S, F_CPU, SYNC_READ, board, lost_bytes, read
 
 from sim_device.avr.board import BOARDS
 
