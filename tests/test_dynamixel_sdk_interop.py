@@ -16,20 +16,15 @@ dxl = pytest.importorskip("dynamixel_sdk")
 IDS = (1, 2, 3)
 BAUD = 1_000_000
 # control-table addresses (firmware/core/control_table.def)
-OPERATING_MODE, TORQUE_ENABLE, LED, GOAL_POSITION, MOVING, PRESENT_POSITION = (
-    11,
-    64,
-    65,
-    116,
-    122,
-    132,
-)
+OPERATING_MODE, TORQUE_ENABLE, LED, GOAL_POSITION = 11, 64, 65, 116
+MOVING, MOVING_STATUS, PRESENT_POSITION = 122, 123, 132
+IN_POSITION = 0x01  # Moving Status bit 0
 MODE_POSITION = 3
 PRESENT_INPUT_VOLTAGE, MODEL_NUMBER, REGISTERED_INSTRUCTION = 144, 0, 69
 # A goal is reached when every axis is within this many counts of it (x4 counts at the motor
 # shaft, 2048 per revolution of the seed-004 motor's 512-line encoder: 0.35 degree).
 POSITION_TOLERANCE_COUNTS = 2
-SETTLE_TIMEOUT_S = 3.0  # rest after reaching: a step settles in ~1 s with the factory gains
+SETTLE_TIMEOUT_S = 5.0  # rest after reaching: the creep ends ~1.2 s after the step (factory gains)
 REACH_TIMEOUT_S = 10.0  # wall-clock bound; the moves below settle in well under a second
 
 
@@ -98,17 +93,29 @@ def test_sdk_sync_write_goals_and_sync_read_them_reached(sdk):
             break
         assert time.monotonic() < deadline, f"goals {goals}, present {present}"
         time.sleep(0.02)
-    # and they come to rest there: Moving drops to 0 (the integrator's last counts of creep can
-    # still flag Moving for a while after the position is within tolerance), goal read back
+    # and they come to rest there. The approach overshoots and the integrator creeps the last counts
+    # back against Coulomb friction, stick-slip: a count can flicker across the tolerance's edge
+    # and Moving can read 0 between slips, so one reading of either is not rest. Rest is a snapshot
+    # (one SYNC_READ of Moving..Present Position) with Moving 0, In-Position set and the goal within
+    # tolerance, whose positions the previous snapshot saw too.
+    rest = dxl.GroupSyncRead(port, ph, MOVING, PRESENT_POSITION + 4 - MOVING)
+    for dxl_id in IDS:
+        assert rest.addParam(dxl_id)
     deadline = time.monotonic() + SETTLE_TIMEOUT_S
+    previous: dict[int, int] = {}
+    while True:
+        assert rest.txRxPacket() == dxl.COMM_SUCCESS
+        present = {i: signed32(rest.getData(i, PRESENT_POSITION, 4)) for i in IDS}
+        still = {i: rest.getData(i, MOVING, 1) == 0
+                 and rest.getData(i, MOVING_STATUS, 1) & IN_POSITION for i in IDS}
+        if present == previous and all(
+            still[i] and abs(present[i] - goals[i]) <= POSITION_TOLERANCE_COUNTS for i in IDS
+        ):
+            break
+        assert time.monotonic() < deadline, f"goals {goals}, present {present}, still {still}"
+        previous = present
+        time.sleep(0.05)
     for dxl_id, goal in goals.items():
-        while (moving := ph.read1ByteTxRx(port, dxl_id, MOVING)) != (0, dxl.COMM_SUCCESS, 0):
-            assert moving[1:] == (dxl.COMM_SUCCESS, 0)
-            assert time.monotonic() < deadline, f"ID {dxl_id} still moving"
-            time.sleep(0.02)
-        pos, comm, error = ph.read4ByteTxRx(port, dxl_id, PRESENT_POSITION)
-        assert (comm, error) == (dxl.COMM_SUCCESS, 0)
-        assert abs(signed32(pos) - goal) <= POSITION_TOLERANCE_COUNTS
         assert signed32(ph.read4ByteTxRx(port, dxl_id, GOAL_POSITION)[0]) == goal
 
 
