@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 
 from host import control_table as ct
+from host.cli_args import add_link_options, finite, non_negative, positive
 from host.device import MODE_NAMES, AxisState, Device, connect
 from host.dynamixel.client import resolve_item
 from host.errors import (
@@ -36,19 +36,7 @@ DEFAULT_TOL_COUNTS = 20
 
 
 def _add_port_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--port",
-        default=os.environ.get("HILBRIDGE_PORT"),
-        help="serial port or pyserial URL (default: $HILBRIDGE_PORT)",
-    )
-    p.add_argument(
-        "--reply-timeout",
-        type=float,
-        default=0.1,
-        metavar="S",
-        help="how long to wait for each answer packet, seconds (default 0.1)",
-    )
-    p.add_argument("--baud", type=int, default=1_000_000, help="baud rate (default 1000000)")
+    add_link_options(p)
     p.add_argument(
         "--robot",
         metavar="FILE",
@@ -211,8 +199,6 @@ def cmd_state(args) -> int:
             states = dev.read_state(ids)
             _emit(args, {"axes": [s.as_dict() for s in states.values()]}, _state_text(states))
             return 0
-        if args.watch <= 0:
-            raise UsageError("--watch needs a rate above 0 Hz")
         period = 1.0 / args.watch
         n = 0
         next_t = time.monotonic()
@@ -284,9 +270,14 @@ def _parse_pairs(pairs: list[str]) -> dict[int, float]:
         try:
             if not sep:
                 raise ValueError
-            goals[int(key)] = float(value)
+            dxl_id, goal = int(key), float(value)
         except ValueError:
             raise UsageError(f"expected ID=VALUE, got {pair!r}") from None
+        if not math.isfinite(goal):
+            raise UsageError(f"the goal of ID {dxl_id} must be a finite number, got {value}")
+        if dxl_id in goals:
+            raise UsageError(f"ID {dxl_id} is given twice ({pair!r})")
+        goals[dxl_id] = goal
     return goals
 
 
@@ -386,12 +377,12 @@ def _add_wait_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait", action="store_true", help="wait until the goal is reached")
     p.add_argument(
         "--tol",
-        type=float,
+        type=non_negative(float),
         help="tolerance for --wait, in the goal's unit (default: 20 counts)",
     )
     p.add_argument(
         "--timeout",
-        type=float,
+        type=positive(float),
         default=10.0,
         metavar="S",
         help="with --wait: give up after S seconds (default 10)",
@@ -434,8 +425,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_port_options(p)
     p.add_argument("--id", type=int, help="only this ID")
-    p.add_argument("--watch", type=float, metavar="HZ", help="refresh HZ times a second")
-    p.add_argument("--count", type=int, metavar="N", help="with --watch: stop after N samples")
+    p.add_argument("--watch", type=positive(float), metavar="HZ",
+                   help="refresh HZ times a second")
+    p.add_argument("--count", type=positive(int), metavar="N",
+                   help="with --watch: stop after N samples")
     p.set_defaults(run=cmd_state)
 
     p = sub.add_parser(
@@ -450,9 +443,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_port_options(p)
     p.add_argument("--id", type=int, required=True, help="axis ID")
     unit = p.add_mutually_exclusive_group(required=True)
-    unit.add_argument("--counts", type=float, help="goal in encoder counts")
-    unit.add_argument("--rad", type=float, help="goal in joint radians")
-    unit.add_argument("--deg", type=float, help="goal in joint degrees")
+    unit.add_argument("--counts", type=finite, help="goal in encoder counts")
+    unit.add_argument("--rad", type=finite, help="goal in joint radians")
+    unit.add_argument("--deg", type=finite, help="goal in joint degrees")
     _add_wait_options(p)
     p.set_defaults(run=cmd_goal)
 

@@ -30,8 +30,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
-import os
 import time
 import tomllib
 from dataclasses import dataclass
@@ -39,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from host.cli_args import add_link_options, positive
 from host.errors import HilbridgeError, UsageError
 from host.ik import BRANCHES, Articulated3R, ik_track, solve_position
 from host.trajectory import PROFILES, Trajectory, joint_move, sequence
@@ -291,33 +290,19 @@ def cmd_path(args) -> int:
     return 0
 
 
-def _positive(kind):
-    def parse(text: str):
-        value = kind(text)
-        if not value > 0 or not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"must be positive, not {text}")
-        return value
-
-    return parse
-
-
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--port", default=os.environ.get("HILBRIDGE_PORT"),
-                   help="serial port or pyserial URL (default: $HILBRIDGE_PORT)")
+    add_link_options(p)
     p.add_argument("--robot", default=DEFAULT_ROBOT,
                    help=f"robot description the device serves (default {DEFAULT_ROBOT})")
     p.add_argument("--profile", choices=PROFILES, default="quintic",
                    help="shape of each segment (default quintic)")
-    p.add_argument("--rate", type=_positive(float), default=50.0, metavar="HZ",
+    p.add_argument("--rate", type=positive(float), default=50.0, metavar="HZ",
                    help="goal streaming rate (default 50)")
-    p.add_argument("--tol", type=_positive(float), default=DEFAULT_TOL_COUNTS, metavar="COUNTS",
+    p.add_argument("--tol", type=positive(float), default=DEFAULT_TOL_COUNTS, metavar="COUNTS",
                    help=f"settled when every joint is this close to its goal (default "
                         f"{DEFAULT_TOL_COUNTS})")
-    p.add_argument("--timeout", type=_positive(float), default=10.0, metavar="S",
+    p.add_argument("--timeout", type=positive(float), default=10.0, metavar="S",
                    help="give up settling after S seconds (default 10)")
-    p.add_argument("--reply-timeout", type=_positive(float), default=0.1, metavar="S",
-                   help="wait for each answer packet, seconds (default 0.1)")
-    p.add_argument("--baud", type=int, default=1_000_000, help="baud rate (default 1000000)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -328,7 +313,7 @@ def add_parsers(sub) -> None:
     for axis in ("x", "y", "z"):
         p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis}, m (base frame)")
     _common(p)
-    p.add_argument("--duration", type=_positive(float), default=2.0, metavar="S",
+    p.add_argument("--duration", type=positive(float), default=2.0, metavar="S",
                    help="duration of the move (default 2)")
     p.add_argument("--branch", choices=BRANCH_NAMES,
                    help="IK branch (seed 3-DOF arm); default: the one nearest the present joints")
@@ -342,6 +327,6 @@ def add_parsers(sub) -> None:
     _common(p)
     p.add_argument("--out", default="path.png", metavar="PNG",
                    help="plot of commanded vs actual path (default path.png)")
-    p.add_argument("--lead-in", type=_positive(float), default=2.0, metavar="S",
+    p.add_argument("--lead-in", type=positive(float), default=2.0, metavar="S",
                    help="time to reach a first point given at t = 0 (default 2)")
     p.set_defaults(run=cmd_path)

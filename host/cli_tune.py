@@ -18,12 +18,12 @@ import argparse
 import contextlib
 import json
 import math
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from host.cli_args import add_link_options
 from host.errors import UsageError
 from host.tuning import METHODS
 
@@ -323,13 +323,11 @@ def add_parsers(sub) -> None:
     p.add_argument("--id", type=int, help="Dynamixel ID to tune (default 1, or the joint's ID)")
     dev = p.add_mutually_exclusive_group()
     dev.add_argument(
-        "--port",
-        default=os.environ.get("HILBRIDGE_PORT"),
-        help="run the experiments on this port in realtime (default $HILBRIDGE_PORT)",
+        "--emulate", action="store_true", help="run the experiments on the emulated firmware in "
+                                               "lockstep"
     )
-    dev.add_argument(
-        "--emulate", action="store_true", help="run them on the emulated firmware in lockstep"
-    )
+    add_link_options(p, port_group=dev,
+                     port_help="run them on this port in realtime (default $HILBRIDGE_PORT)")
     p.add_argument(
         "--methods",
         default=",".join(METHODS),
@@ -349,6 +347,4 @@ def add_parsers(sub) -> None:
     )
     p.add_argument("--report", metavar="DIR", help="write report.html, report.md and PNGs to DIR")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--reply-timeout", type=float, default=0.1, metavar="S", help="(0.1)")
-    p.add_argument("--baud", type=int, default=1_000_000, help="baud rate (1000000)")
     p.set_defaults(run=cmd_tune)

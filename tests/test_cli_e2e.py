@@ -131,6 +131,39 @@ def test_every_command_explains_itself(command, capsys):
     assert "--port" in out
 
 
+# Values refused before any port is opened, in-process: argparse's (exit 2) naming the option and
+# what it must be, and the goal pairs' own checks (exit 1).
+REFUSED = [
+    (("goal", "--id", "1", "--counts", "nan"), 2, ("argument --counts", "finite number, not nan")),
+    (("goal", "--id", "1", "--deg", "inf"), 2, ("argument --deg", "a finite number, not inf")),
+    (("goal", "--id", "1", "--counts", "5", "--wait", "--tol", "-5"), 2,
+     ("argument --tol", "zero or more, not -5")),
+    (("goals", "1=5", "--wait", "--timeout", "0"), 2, ("argument --timeout", "positive, not 0")),
+    (("goals", "1=nan"), 1, ("the goal of ID 1 must be a finite number",)),
+    (("goals", "1=5", "2=0", "1=6"), 1, ("ID 1 is given twice", "'1=6'")),
+    (("state", "--watch", "0"), 2, ("argument --watch", "positive, not 0")),
+    (("state", "--watch", "10", "--count", "0"), 2, ("argument --count", "positive, not 0")),
+    (("ping", "--reply-timeout", "nan"), 2, ("argument --reply-timeout", "positive, not nan")),
+    (("ping", "--baud", "fast"), 2, ("argument --baud", "a number, not 'fast'")),
+    (("move", "--baud", "-9600", "0.1", "0", "0.1"), 2, ("argument --baud", "positive")),
+    (("tune", "--motor", "seed004", "--reply-timeout", "0"), 2, ("argument --reply-timeout",)),
+]
+
+
+@pytest.mark.parametrize("argv, code, needles", REFUSED, ids=[" ".join(a) for a, _, _ in REFUSED])
+def test_bad_values_are_refused_in_one_line_naming_the_option(argv, code, needles, capsys):
+    try:
+        status = main([*argv, "--port", "loop://"])
+    except SystemExit as exit_:
+        status = exit_.code
+    assert status == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "\n".join(err)
+    assert err[-1].startswith(f"hilbridge {argv[0]}: error: "), err
+    for needle in needles:
+        assert needle in err[-1], err[-1]
+
+
 def test_get_list_needs_no_port(offline):
     out = ok(offline["list"])
     assert "goal_position @116 [4 B RAM RW]" in out
