@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 
+from host.cli_args import finite
 from host.errors import HilbridgeError
 from host.ik import solve_position
 from motor_models.robot import builtin_robots, load_arm
@@ -27,8 +28,8 @@ def _robot_help() -> str:
     return f"built-in name ({', '.join(builtin_robots())}) or a robot description TOML file"
 
 
-def _fail(message: str) -> int:
-    print(f"hilbridge: error: {message}", file=sys.stderr)
+def _fail(args: argparse.Namespace, message: str) -> int:
+    print(f"hilbridge {args.command}: error: {message}", file=sys.stderr)
     return 2
 
 
@@ -40,10 +41,10 @@ def run_fk(args: argparse.Namespace) -> int:
     try:
         chain = load_arm(args.robot)
         if len(args.q) != chain.n:
-            return _fail(f"{chain.name} has {chain.n} joints; got {len(args.q)} angle(s)")
+            return _fail(args, f"{chain.name} has {chain.n} joints; got {len(args.q)} angle(s)")
         xyz = chain.position(np.array(args.q))
     except (HilbridgeError, ValueError, OSError) as exc:
-        return _fail(str(exc))
+        return _fail(args, str(exc))
     print(json.dumps({"xyz": [float(v) for v in xyz]}) if args.json else _fmt(xyz))
     return 0
 
@@ -53,7 +54,7 @@ def run_ik(args: argparse.Namespace) -> int:
         chain = load_arm(args.robot)
         sols = solve_position(chain, [args.x, args.y, args.z], all_solutions=args.all)
     except (HilbridgeError, ValueError, OSError) as exc:
-        return _fail(str(exc))
+        return _fail(args, str(exc))
     if args.json:
         print(json.dumps({"solutions": [[float(v) for v in q] for q in sols]}))
     else:
@@ -66,14 +67,14 @@ def add_parsers(sub) -> None:
     """Register `fk` and `ik` on an argparse sub-parsers object."""
     fk = sub.add_parser("fk", help="forward kinematics: joint angles (rad) -> end-effector xyz (m)")
     fk.add_argument("--robot", required=True, help=_robot_help())
-    fk.add_argument("q", nargs="+", type=float, metavar="Q", help="joint angles, rad")
+    fk.add_argument("q", nargs="+", type=finite, metavar="Q", help="joint angles, rad")
     fk.add_argument("--json", action="store_true", help='print {"xyz": [x, y, z]}')
     fk.set_defaults(run=run_fk)
 
     ik = sub.add_parser("ik", help="inverse kinematics: end-effector xyz (m) -> joint angles (rad)")
     ik.add_argument("--robot", required=True, help=_robot_help())
     for axis in ("x", "y", "z"):
-        ik.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis}, m")
+        ik.add_argument(axis, type=finite, metavar=axis.upper(), help=f"{axis}, m")
     ik.add_argument("--all", action="store_true", help="every solution, not only the first")
     ik.add_argument("--json", action="store_true", help='print {"solutions": [[q1, ...], ...]}')
     ik.set_defaults(run=run_ik)

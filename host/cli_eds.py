@@ -21,7 +21,7 @@ def run_eds(args: argparse.Namespace) -> int:
         with open(args.out, "w", encoding="ascii", newline="\n") as f:
             f.write(text)
     except OSError as e:
-        print(f"hilbridge: error: cannot write {args.out}: {e.strerror}", file=sys.stderr)
+        print(f"hilbridge eds: error: cannot write {args.out}: {e.strerror}", file=sys.stderr)
         return 2
     return 0
 

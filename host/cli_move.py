@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from host.cli_args import add_link_options, positive
+from host.cli_args import add_link_options, finite, positive
 from host.errors import HilbridgeError, UsageError
 from host.ik import BRANCHES, Articulated3R, ik_track, solve_position
 from host.trajectory import PROFILES, Trajectory, joint_move, sequence
@@ -311,7 +311,7 @@ def add_parsers(sub) -> None:
     p = sub.add_parser("move", help="move the end effector to a Cartesian point",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for axis in ("x", "y", "z"):
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis}, m (base frame)")
+        p.add_argument(axis, type=finite, metavar=axis.upper(), help=f"{axis}, m (base frame)")
     _common(p)
     p.add_argument("--duration", type=positive(float), default=2.0, metavar="S",
                    help="duration of the move (default 2)")

@@ -131,6 +131,7 @@ def test_every_command_explains_itself(command, capsys):
     assert "--port" in out
 
 
+OFFLINE_COMMANDS = ("fk", "ik")  # no --port option
 # Values refused before any port is opened, in-process: argparse's (exit 2) naming the option and
 # what it must be, and the goal pairs' own checks (exit 1).
 REFUSED = [
@@ -147,13 +148,17 @@ REFUSED = [
     (("ping", "--baud", "fast"), 2, ("argument --baud", "a number, not 'fast'")),
     (("move", "--baud", "-9600", "0.1", "0", "0.1"), 2, ("argument --baud", "positive")),
     (("tune", "--motor", "seed004", "--reply-timeout", "0"), 2, ("argument --reply-timeout",)),
+    (("move", "nan", "0", "0.1"), 2, ("argument X", "finite number, not nan")),
+    (("ik", "--robot", "seed3dof", "0.5", "inf", "0.5"), 2, ("argument Y", "finite number")),
+    (("fk", "--robot", "seed3dof", "0", "nan", "0"), 2, ("argument Q", "finite number")),
+    (("fk", "--robot", "seed3dof", "0", "0"), 2, ("seed3dof has 3 joints; got 2 angle(s)",)),
 ]
 
 
 @pytest.mark.parametrize("argv, code, needles", REFUSED, ids=[" ".join(a) for a, _, _ in REFUSED])
 def test_bad_values_are_refused_in_one_line_naming_the_option(argv, code, needles, capsys):
     try:
-        status = main([*argv, "--port", "loop://"])
+        status = main([*argv, *(() if argv[0] in OFFLINE_COMMANDS else ("--port", "loop://"))])
     except SystemExit as exit_:
         status = exit_.code
     assert status == code

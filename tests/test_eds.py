@@ -103,7 +103,7 @@ def test_cli_eds_writes_the_shipped_file(tmp_path, capsys):
     assert capsys.readouterr().out == eds_text()
     assert cli.main(["eds", "--out", str(tmp_path / "missing" / "x.eds")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("hilbridge: error: cannot write") and err.count("\n") == 1
+    assert err.startswith("hilbridge eds: error: cannot write") and err.count("\n") == 1
 
 
 class _LockstepNetwork:
