@@ -46,8 +46,11 @@ def add_link_options(p: argparse.ArgumentParser, port_group=None, port_help: str
     device option), --reply-timeout and --baud."""
     (port_group or p).add_argument("--port", default=os.environ.get("HILBRIDGE_PORT"),
                    help=port_help or "serial port or pyserial URL (default: $HILBRIDGE_PORT)")
-    p.add_argument("--reply-timeout", type=positive(float), default=DEFAULT_REPLY_TIMEOUT_S,
-                   metavar="S", help="how long to wait for each answer packet, seconds "
-                                     f"(default {DEFAULT_REPLY_TIMEOUT_S})")
+    # a string default goes through the type too: a bad $HILBRIDGE_REPLY_TIMEOUT is refused alike
+    p.add_argument("--reply-timeout", type=positive(float), metavar="S",
+                   default=os.environ.get("HILBRIDGE_REPLY_TIMEOUT", str(DEFAULT_REPLY_TIMEOUT_S)),
+                   help="how long to wait for each answer packet, seconds (default "
+                        f"$HILBRIDGE_REPLY_TIMEOUT or {DEFAULT_REPLY_TIMEOUT_S}: a slow USB "
+                        "adapter or a loaded machine may need more)")
     p.add_argument("--baud", type=positive(int), default=DEFAULT_BAUD,
                    help=f"baud rate (default {DEFAULT_BAUD})")

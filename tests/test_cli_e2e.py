@@ -19,8 +19,14 @@ def _cmd(args, port):
     return [sys.executable, "-m", "host", *args, *(["--port", port] if port else [])]
 
 
+# A loaded 2-core CI machine can deschedule the emulator for longer than the 0.1 s default, as a
+# slow USB adapter would; the commands' tests wait as such a user would tell them to.
+REPLY_TIMEOUT_S = "0.5"
+
+
 def _env(extra=None):
-    return {k: v for k, v in os.environ.items() if k != "HILBRIDGE_PORT"} | (extra or {})
+    return ({k: v for k, v in os.environ.items() if k != "HILBRIDGE_PORT"}
+            | {"HILBRIDGE_REPLY_TIMEOUT": REPLY_TIMEOUT_S} | (extra or {}))
 
 
 def hb(*args, port=None, env=None, timeout=60):
@@ -146,6 +152,7 @@ REFUSED = [
     (("state", "--watch", "10", "--count", "0"), 2, ("argument --count", "positive, not 0")),
     (("ping", "--reply-timeout", "nan"), 2, ("argument --reply-timeout", "positive, not nan")),
     (("ping", "--baud", "fast"), 2, ("argument --baud", "a number, not 'fast'")),
+    (("ping",), 2, ("argument --reply-timeout", "positive, not -1")),  # $HILBRIDGE_REPLY_TIMEOUT
     (("move", "--baud", "-9600", "0.1", "0", "0.1"), 2, ("argument --baud", "positive")),
     (("tune", "--motor", "seed004", "--reply-timeout", "0"), 2, ("argument --reply-timeout",)),
     (("move", "nan", "0", "0.1"), 2, ("argument X", "finite number, not nan")),
@@ -156,7 +163,9 @@ REFUSED = [
 
 
 @pytest.mark.parametrize("argv, code, needles", REFUSED, ids=[" ".join(a) for a, _, _ in REFUSED])
-def test_bad_values_are_refused_in_one_line_naming_the_option(argv, code, needles, capsys):
+def test_bad_values_are_refused_in_one_line_naming_the_option(argv, code, needles, capsys,
+                                                              monkeypatch):
+    monkeypatch.setenv("HILBRIDGE_REPLY_TIMEOUT", "-1" if argv == ("ping",) else REPLY_TIMEOUT_S)
     try:
         status = main([*argv, *(() if argv[0] in OFFLINE_COMMANDS else ("--port", "loop://"))])
     except SystemExit as exit_:
