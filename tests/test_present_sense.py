@@ -55,12 +55,13 @@ def avr_board(name: str):
 # The held shaft slips within its friction band, so the current moves by up to ~7 mA between the
 # tick that sampled it and the read.
 CURRENT_DRIFT_MA = 10
-# (board, tolerance in mA, tolerance in dV): the native HAL rounds to 1 mA and 1 dV; the ADC
-# truncates to a step and the scaling to a unit, 1 mA / 1 dV (hal_avr.c adc_scale_q10)
+# (board, tolerance in mA, tolerance in dV): the native HAL rounds to 1 mA and 1 dV; the avr
+# firmware reads the middle of the ADC's step rounded to a unit (hal_avr.c adc_scale_q10), off by
+# half a step and half a unit, and the harness raises whole millivolts (+-0.5 mV at the pin)
 TIERS = {
-    "native": (native_board, CURRENT_DRIFT_MA + 1, 0),
-    "avr": (lambda: avr_board("mega"), CURRENT_DRIFT_MA + CURRENT_STEP_MA + 1,
-            VOLTAGE_STEP_DV + 1),
+    "native": (native_board, CURRENT_DRIFT_MA + 0.5, 0.5),
+    "avr": (lambda: avr_board("mega"), CURRENT_DRIFT_MA + CURRENT_STEP_MA / 2 + 0.5 + 0.5 / 0.140,
+            VOLTAGE_STEP_DV / 2 + 0.5 + 0.5 * 11 / 100),
 }
 TIER_PARAMS = [pytest.param("native"), pytest.param("avr", marks=requires_avr())]
 

@@ -353,15 +353,20 @@ static void adc_start(uint8_t channel)
     ADCSRA |= _BV(ADSC);
 }
 
-/* floor(adc * k / 1024), mod 65536 as the 16-bit results take it: with k64 = 64 k, that is
- * adc * (k64 >> 16) + the upper half of adc * (k64 & 0xFFFF), a 16 x 16 multiply and no shifts
- * of a 32-bit sum (~15 cycles less a conversion; checked against the exact floor for every adc,
- * every k below 200 000 and k up to 2^23 in steps of 97) */
+/* What a conversion stands for, to the nearest unit. The ADC truncates (adc counts an input in
+ * [adc, adc + 1) steps), so the middle of its step: round((adc + 1/2) * k / 1024), where floor
+ * would read half a step and half a unit low (24.0 V read 23.9); a 0 stays 0 (no current is no
+ * current). With k64 = 64 k that is adc * (k64 >> 16) + the upper half of adc * (k64 & 0xFFFF) +
+ * k64 / 2 + 2^15: a 16 x 16 multiply and no shifts of a 32-bit sum, mod 65536 as the 16-bit
+ * results take it (checked against the exact expression for every adc, every k below 200 000
+ * and k up to 2^23 in steps of 97) */
 static uint16_t adc_scale_q10(uint16_t adc, uint32_t k)
 {
+    if (adc == 0)
+        return 0;
     uint32_t k64 = k << 6;
-    return (uint16_t)((uint16_t)(adc * (uint16_t)(k64 >> 16)) +
-                      (uint16_t)(((uint32_t)adc * (uint16_t)k64) >> 16));
+    uint32_t low = (uint32_t)adc * (uint16_t)k64 + (k64 >> 1) + 0x8000u;
+    return (uint16_t)((uint16_t)(adc * (uint16_t)(k64 >> 16)) + (uint16_t)(low >> 16));
 }
 
 void hal_avr_sense_poll(void)
@@ -384,7 +389,7 @@ int16_t hal_current_read_mA(uint8_t axis)
 #if CS_CHANNELS > 0
     if (axis >= HB_AXES)
         return 0;
-    /* mA = adc * 5000 mV / 1024 / (mV per A) * 1000 */
+    /* mA = (adc + 1/2) * 5000 mV / 1024 / (mV per A) * 1000 */
     int16_t mA = (int16_t)adc_scale_q10(current_adc[axis], 5000000ul / HB_CS_MV_PER_A);
     /* the sense output gives |I|; the bridge's direction gives the sign: IN of the one port, not
      * a pointer from a table */
@@ -397,7 +402,7 @@ int16_t hal_current_read_mA(uint8_t axis)
 
 uint16_t hal_input_voltage_read_dV(void)
 {
-    /* dV = adc * 5000 mV / 1024 * divider / 100 */
+    /* dV = (adc + 1/2) * 5000 mV / 1024 * divider / 100 */
     return adc_scale_q10(input_adc, 50u * HB_VIN_DIVIDER);
 }
 
