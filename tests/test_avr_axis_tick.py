@@ -6,7 +6,9 @@ observer and the PID, a profile inside a phase with t1 <= t2 <= t3, limits the a
 that about half take the assembly's path and the rest each of its ways out (another period, mode,
 torque off, no previous measurement, a phase ending, the shaft past the PID's rebase distance);
 within the path every branch is taken: positive and negative errors, windup, the integrator
-clamped, the output clamped, overload counting and tripping, the shutdown."""
+clamped, the output clamped, overload counting and tripping, the shutdown. Then the same for three
+axes in one axis_tick_all, whose loop leaves and re-enters the assembly axis by axis: all three on
+the path, some, and another period."""
 
 from __future__ import annotations
 
@@ -28,7 +30,8 @@ AXIS_TICK_CHECK_C = r"""
 
 #define N @N@u
 volatile uint32_t hb_checked, hb_bad, hb_fast, hb_done, hb_windup, hb_iclamp, hb_oclamp,
-    hb_overload, hb_tripped, hb_neg_e, hb_pull, hb_done_profile;
+    hb_overload, hb_tripped, hb_neg_e, hb_pull, hb_done_profile, hb_all_checked, hb_all_bad,
+    hb_all_mixed, hb_all_fast, hb_all_period;
 volatile uint16_t hb_bad_k, hb_bad_off;
 
 static uint32_t rnd = 2024u;
@@ -180,6 +183,27 @@ int main(void)
         }
         hb_checked++;
     }
+    /* axis_tick_all: the axes' ticks are one loop that goes in and out of axis_tick_c axis by
+     * axis. Every axis's observer ran at the last call, so their slot 0 periods agree. */
+    for (uint32_t k = 0; k < N / 3u; k++) {
+        static axis_t a[3], b[3];
+        uint8_t n_fast = 0;
+        for (uint8_t j = 0; j < 3u; j++) {
+            random_axis(&a[j], dt);
+            a[j].vel.dtc.slot[0].dt_s = a[0].vel.dtc.slot[0].dt_s;
+            a[j].dt_s = a[0].dt_s;
+            n_fast += (uint8_t)fast(&a[j], dt);
+        }
+        memcpy(b, a, sizeof a);
+        hb_all_period += a[0].vel.dtc.slot[0].dt_s != dt;
+        axis_tick_all(a, 3u, dt);
+        for (uint8_t j = 0; j < 3u; j++)
+            axis_tick_c(&b[j], dt);
+        hb_all_fast += n_fast == 3u;
+        hb_all_mixed += n_fast != 0u && n_fast != 3u;
+        hb_all_bad += memcmp(a, b, sizeof a) != 0;
+        hb_all_checked++;
+    }
     hb_done = 1u;
     for (;;) {
     }
@@ -208,6 +232,12 @@ def test_axis_tick_assembly_leaves_the_state_axis_tick_c_leaves(tmp_path):
         print(counts)
         assert 0.3 * N < counts["fast"] < 0.8 * N
         assert all(v >= 10 for v in counts.values()), counts
+        # three axes in one axis_tick_all: the same states as axis_tick_c on each
+        assert u32("hb_all_checked") == N // 3
+        assert u32("hb_all_bad") == 0
+        calls = {name: u32(f"hb_all_{name}") for name in ("fast", "mixed", "period")}
+        print(calls)
+        assert all(v >= 10 for v in calls.values()), calls
 
 
 # the offsets the assembly uses (plain numbers; the Mega keeps two dt slots)

@@ -1,7 +1,7 @@
 /* axis_tick_avr.S -- axis.h's axis_tick on the AVR for the usual tick of a position mode: torque
  * on, the period of the last tick, the profile inside the phase of its increments (or done), the
  * position PID with a previous measurement and the shaft within AXIS_PID_REBASE_COUNTS of its
- * origin.  Any other tick is axis_tick_c's (axis.c), which this jumps to before writing anything.
+ * origin.  Any other tick is axis_tick_c's (axis.c), which this calls before writing anything.
  *
  * It does what axis_tick_c does on that path, step for step, with the same products (pid_mul) and
  * the same PID step (pid_step, pid_step_avr.S), so the state it leaves is the same byte for byte;
@@ -78,18 +78,27 @@ hb_axis_dt:
     .skip 4
 
     .text
+/* int16_t axis_tick(axis_t *ax, float dt_s): axis_tick_all of the one axis, its PWM returned */
     .global axis_tick
     .type axis_tick, @function
 axis_tick:
-    SAVE
-    STS32 hb_axis_dt, r20, r21, r22, r23
+    push r28
+    push r29
     movw r28, r24
-    rcall .Ltick
-    RESTORE
+    movw r18, r20                 ; axis_tick_all(ax, 1, dt_s)
+    movw r20, r22
+    ldi r22, 1
+    rcall axis_tick_all
+    ldd r24, Y + AX_PRESENT_PWM
+    ldd r25, Y + AX_PRESENT_PWM + 1
+    pop r29
+    pop r28
     ret
+    .size axis_tick, . - axis_tick
 
 /* void axis_tick_all(axis_t *axes, uint8_t n, float dt_s): axis_tick of each (its PWM in
- * present_pwm), the registers saved once */
+ * present_pwm), the registers saved once; the axes' ticks are one loop (.Ltick_dt to .Lnext),
+ * not a routine called per axis */
     .global axis_tick_all
     .type axis_tick_all, @function
 axis_tick_all:
@@ -103,10 +112,7 @@ axis_tick_all:
      * when the observer of every axis ran (so each observer's slot 0 holds its period) */
     ZAT AX_VEL
     CP32 r18, r19, r20, r21, Z, VEL_SLOT0_DT
-    brne 2f
-1:  rcall .Ltick_dt
-    NEXT_AXIS 3f
-    rjmp 1b
+    breq .Ltick_dt
 2:  movw r24, r28                 ; another period: each axis is axis_tick_c's
     LDS32 r20, r21, r22, r23, hb_axis_dt
     call axis_tick_c
@@ -118,16 +124,11 @@ axis_tick_all:
 .Lslow:
     movw r24, r28
     LDS32 r20, r21, r22, r23, hb_axis_dt
-    jmp axis_tick_c               ; (it returns to .Ltick's caller)
+    call axis_tick_c
+    jmp .Lnext                    ; (the body is beyond rjmp's reach on the Mega)
 
-/* one axis: Y ax, r23:r20 dt_s (also in hb_axis_dt); the PWM in r25:r24; the registers of SAVE
- * are the caller's to save.  .Ltick_dt: the same when the period is known to be the last tick's */
-.Ltick:
-    /* the observer's coefficients are dt's (pid_dt_select's slot 0): the observer runs on every
-     * tick, so this is "the last tick's period was dt", ax->dt_s, dt_us and the PID's being its */
-    ZAT AX_VEL
-    CP32 r20, r21, r22, r23, Z, VEL_SLOT0_DT
-    brne .Lslow
+/* one axis: Y ax, r9 the axes left, the period in hb_axis_dt and the last tick's (no other
+ * register holds anything); its PWM to present_pwm, then the next axis (.Lnext) */
 .Ltick_dt:
 
     /* ---- the checks (nothing written) ---- */
@@ -460,6 +461,10 @@ axis_tick_all:
     clr r25
 5:  std Y + AX_PRESENT_PWM, r24
     std Y + AX_PRESENT_PWM + 1, r25
+.Lnext:
+    NEXT_AXIS 3f
+    jmp .Ltick_dt
+3:  RESTORE                       ; (the first exit is beyond a branch's reach)
     ret
 
 .Lat_limit:
@@ -501,4 +506,4 @@ axis_tick_all:
 .Lno_overload_far:
     rjmp .Lno_overload
 
-    .size axis_tick, . - axis_tick
+    .size axis_tick_all, . - axis_tick_all
