@@ -20,6 +20,7 @@ from host.errors import (
     TransportError,
     UnknownAxis,
     UnknownItem,
+    UsageError,
     ValueOutOfRange,
     WaitTimeout,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "TransportError",
     "UnknownAxis",
     "UnknownItem",
+    "UsageError",
     "ValueOutOfRange",
     "WaitTimeout",
     "connect",

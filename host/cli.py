@@ -116,9 +116,7 @@ def _tolerance_counts(dev: Device, dxl_id: int, tol: float | None, unit: str) ->
 
 def _goal_counts(dev: Device, dxl_id: int, value: float, unit: str) -> int:
     if unit == "counts":
-        if value != int(value):
-            raise UsageError(f"a goal in counts must be an integer, got {value:g}")
-        return dev._goal_counts(dxl_id, int(value), None)
+        return dev._goal_counts(dxl_id, value, None)
     rad = math.radians(value) if unit == "deg" else value
     return dev._goal_counts(dxl_id, None, rad)
 

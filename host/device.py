@@ -10,6 +10,7 @@ with host.connect("/dev/pts/3") as dev:           # scans the bus; joint units f
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -199,14 +200,14 @@ class Device:
             if joint is None:
                 raise UsageError(f"ID {dxl_id} has no joint description: give counts")
             return joint.to_counts(rad)
-        ct.GOAL_POSITION.check(counts)
+        counts = ct.GOAL_POSITION.check(counts)
         if joint is not None and joint.min_rad is not None:
             lo, hi = joint.to_counts(joint.min_rad), joint.to_counts(joint.max_rad)
             if not lo <= counts <= hi:
                 raise ValueOutOfRange(
                     f"joint {joint.name} (ID {dxl_id}) goal", counts, lo, hi, "counts"
                 )
-        return int(counts)
+        return counts
 
     def enable(self, ids: Iterable[int] | None = None) -> None:
         for i in self._ids(ids):
@@ -271,6 +272,11 @@ class Device:
                 raise UsageError(f"no goal sent to ID(s) {missing}: pass goals=")
             goals = {i: self.goals[i] for i in ids}
         tols = tol if isinstance(tol, Mapping) else dict.fromkeys(goals, tol)
+        bad = {i: t for i, t in tols.items() if not t >= 0}
+        if bad:
+            raise UsageError(f"tol must be zero or more counts, got {bad}")
+        if not timeout >= 0:
+            raise UsageError(f"timeout must be zero or more seconds, got {timeout!r}")
         start = time.monotonic()
         while True:
             states = self.read_state(goals)
@@ -317,6 +323,10 @@ def connect(
     robot: a Robot, a path to a robot description TOML, "default" (the built-in 3-axis
     description, applied when the device reports hilbridge's model number) or None (counts only).
     """
+    if not timeout_s > 0 or not math.isfinite(timeout_s):
+        raise UsageError(f"timeout_s must be a positive number of seconds, got {timeout_s!r}")
+    if not isinstance(baudrate, int) or baudrate <= 0:
+        raise UsageError(f"baudrate must be a positive integer, got {baudrate!r}")
     if interface == "can":
         from host.canopen_device import CanDevice, open_client
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from host.errors import ValueOutOfRange
+from host.errors import UsageError, ValueOutOfRange
 
 
 @dataclass(frozen=True)
@@ -33,10 +33,14 @@ class Item:
         return self.access == "RW"
 
     def check(self, raw: int) -> int:
-        """Return raw if it is inside the item's own range, else raise ValueOutOfRange naming it."""
+        """raw as an int if it is one inside the item's own range, else raise ValueOutOfRange
+        naming it (or UsageError for a fraction: the wire carries whole device units, and a
+        1.5 silently sent as 1 is a goal nobody asked for)."""
         if not self.min <= raw <= self.max:
             raise ValueOutOfRange(self.name, raw, self.min, self.max)
-        return raw
+        if raw != int(raw):
+            raise UsageError(f"{self.name} takes an integer in device units, got {raw!r}")
+        return int(raw)
 
     def encode(self, raw: int) -> bytes:
         return int(raw).to_bytes(self.size, "little", signed=self.signed)

@@ -86,6 +86,30 @@ def test_goals_outside_joint_limits_are_refused_before_sending(dev):
         dev.axis(1).goal_position(10**7)
 
 
+def test_fractions_and_nonsense_arguments_are_refused_before_sending(dev):
+    """The wire carries whole device units: 1.5 counts is refused, not sent as 1; a whole float
+    goes as its integer. A wait with a negative tolerance or a link with no timeout is refused."""
+    dev.client.write_item(1, "goal_position", 7)
+    dev.client.write_item(1, "profile_velocity", 0)
+    with pytest.raises(host.UsageError, match="goal_position takes an integer.*1.5"):
+        dev.axis(1).goal_position(1.5)
+    with pytest.raises(host.UsageError, match="goal_position takes an integer"):
+        dev.sync_goals({1: 2.5})
+    with pytest.raises(host.UsageError, match="profile_velocity takes an integer"):
+        dev.client.write_item(1, "profile_velocity", 2.5)
+    assert dev.client.read_item(1, "goal_position") == 7
+    assert dev.client.read_item(1, "profile_velocity") == 0
+    dev.sync_goals({1: 8.0})
+    assert dev.goals[1] == 8 and type(dev.goals[1]) is int
+    assert dev.client.read_item(1, "goal_position") == 8
+    with pytest.raises(host.UsageError, match="tol must be zero or more"):
+        dev.wait_reached({1: 8}, tol=-1)
+    for kw, what in (({"timeout_s": 0}, "timeout_s"), ({"timeout_s": float("nan")}, "timeout_s"),
+                     ({"baudrate": 0}, "baudrate")):
+        with pytest.raises(host.UsageError, match=what):
+            host.connect("loop://", **kw)
+
+
 def test_device_refuses_goals_beyond_its_position_limit(dev):
     limit = dev.client.read_item(1, "max_position_limit")
     with pytest.raises(host.DataLimitError) as info:
