@@ -301,8 +301,7 @@ class CanopenClient:
     def write_item(self, node_id: int, item: str | Item, value: int) -> None:
         """Write a raw value; outside the item's range it is refused before sending."""
         it, obj = self._object(item)
-        it.check(value)
-        self._write(node_id, it, obj, value)
+        self._write(node_id, it, obj, it.check(value))
 
     def write(self, node_id: int, address: int, data: bytes) -> None:
         """The Dynamixel-style raw write (`hilbridge set --no-check`): the item at `address`,

@@ -17,7 +17,7 @@ import sys
 import time
 
 from host import control_table as ct
-from host.cli_args import add_link_options, finite, non_negative, positive
+from host.cli_args import add_link_options, finite, non_negative, positive, reply_timeout_s
 from host.device import MODE_NAMES, AxisState, Device, connect
 from host.dynamixel.client import resolve_item
 from host.errors import (
@@ -64,7 +64,7 @@ def _connect(args) -> Device:
             args.port if is_can_url(args.port) else None,  # not a serial $HILBRIDGE_PORT
             interface="can",
             robot=args.robot or "default",
-            timeout_s=args.reply_timeout,
+            timeout_s=reply_timeout_s(args),
             can_interface=args.can_interface,
             can_channel=args.can_channel,
             can_host=args.can_host,
@@ -77,7 +77,7 @@ def _connect(args) -> Device:
     return connect(
         args.port,
         robot=args.robot or "default",
-        timeout_s=args.reply_timeout,
+        timeout_s=reply_timeout_s(args),
         baudrate=args.baud,
     )
 
@@ -305,7 +305,7 @@ def _item_value(item, text: str, si: bool) -> int:
         if si:
             return item.from_si(float(text))
         return int(text, 0)
-    except ValueError:
+    except (ValueError, OverflowError):  # (OverflowError: an infinite SI value)
         kind = "a number" if si else "an integer (device units; --si for SI units)"
         raise UsageError(f"{item.name}: value {text!r} is not {kind}") from None
 
@@ -423,7 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_port_options(p)
     p.add_argument("--id", type=int, help="only this ID")
-    p.add_argument("--watch", type=positive(float), metavar="HZ",
+    p.add_argument("--watch", type=positive(float, at_least=0.001, at_most=1000), metavar="HZ",
                    help="refresh HZ times a second")
     p.add_argument("--count", type=positive(int), metavar="N",
                    help="with --watch: stop after N samples")

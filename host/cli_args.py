@@ -9,6 +9,8 @@ import math
 import os
 from collections.abc import Callable
 
+from host.errors import UsageError
+
 DEFAULT_REPLY_TIMEOUT_S = 0.1
 DEFAULT_BAUD = 1_000_000
 
@@ -18,7 +20,8 @@ def _number(kind: type, ok: Callable[[float], bool], what: str) -> Callable[[str
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number, not {text!r}") from None
+            noun = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"must be {noun}, not {text!r}") from None
         if not math.isfinite(value) or not ok(value):
             raise argparse.ArgumentTypeError(f"must be {what}, not {text}")
         return value
@@ -27,9 +30,16 @@ def _number(kind: type, ok: Callable[[float], bool], what: str) -> Callable[[str
     return parse
 
 
-def positive(kind: type) -> Callable[[str], float]:
-    """A finite value > 0 of kind (int or float)."""
-    return _number(kind, lambda v: v > 0, "positive")
+def positive(kind: type, at_most: float | None = None, at_least: float | None = None
+             ) -> Callable[[str], float]:
+    """A finite value > 0 of kind (int or float), within [at_least, at_most] when given (bounds
+    that keep a period, a wait or a count within what the machine can hold)."""
+    if at_most is None and at_least is None:
+        return _number(kind, lambda v: v > 0, "positive")
+    lo, hi = (at_least, "[") if at_least is not None else (0, "(")
+    top = math.inf if at_most is None else at_most
+    return _number(kind, lambda v: v > 0 and lo <= v <= top,
+                   f"in {hi}{lo:g}, {top:g}]" if at_most is not None else f"at least {lo:g}")
 
 
 def non_negative(kind: type) -> Callable[[str], float]:
@@ -39,6 +49,24 @@ def non_negative(kind: type) -> Callable[[str], float]:
 
 finite = _number(float, lambda v: True, "a finite number")
 
+REPLY_TIMEOUT_MAX_S = 60.0
+REPLY_TIMEOUT_ENV = "HILBRIDGE_REPLY_TIMEOUT"
+_reply_timeout = positive(float, REPLY_TIMEOUT_MAX_S)
+
+
+def reply_timeout_s(args: argparse.Namespace) -> float:
+    """--reply-timeout, else $HILBRIDGE_REPLY_TIMEOUT, else the default; a bad variable is
+    refused naming it (read only by the commands that open a port)."""
+    if args.reply_timeout is not None:
+        return args.reply_timeout
+    text = os.environ.get(REPLY_TIMEOUT_ENV)
+    if text is None:
+        return DEFAULT_REPLY_TIMEOUT_S
+    try:
+        return _reply_timeout(text)
+    except argparse.ArgumentTypeError as exc:
+        raise UsageError(f"${REPLY_TIMEOUT_ENV} {exc}") from None
+
 
 def add_link_options(p: argparse.ArgumentParser, port_group=None, port_help: str | None = None
                      ) -> None:
@@ -46,11 +74,9 @@ def add_link_options(p: argparse.ArgumentParser, port_group=None, port_help: str
     device option), --reply-timeout and --baud."""
     (port_group or p).add_argument("--port", default=os.environ.get("HILBRIDGE_PORT"),
                    help=port_help or "serial port or pyserial URL (default: $HILBRIDGE_PORT)")
-    # a string default goes through the type too: a bad $HILBRIDGE_REPLY_TIMEOUT is refused alike
-    p.add_argument("--reply-timeout", type=positive(float), metavar="S",
-                   default=os.environ.get("HILBRIDGE_REPLY_TIMEOUT", str(DEFAULT_REPLY_TIMEOUT_S)),
+    p.add_argument("--reply-timeout", type=_reply_timeout, metavar="S",
                    help="how long to wait for each answer packet, seconds (default "
-                        f"$HILBRIDGE_REPLY_TIMEOUT or {DEFAULT_REPLY_TIMEOUT_S}: a slow USB "
-                        "adapter or a loaded machine may need more)")
+                        f"${REPLY_TIMEOUT_ENV} or {DEFAULT_REPLY_TIMEOUT_S}: a slow USB adapter "
+                        "or a loaded machine may need more; reply_timeout_s)")
     p.add_argument("--baud", type=positive(int), default=DEFAULT_BAUD,
                    help=f"baud rate (default {DEFAULT_BAUD})")

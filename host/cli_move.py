@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from host.cli_args import add_link_options, finite, positive
+from host.cli_args import add_link_options, finite, non_negative, positive, reply_timeout_s
 from host.errors import HilbridgeError, UsageError
 from host.ik import BRANCHES, Articulated3R, ik_track, solve_position
 from host.trajectory import PROFILES, Trajectory, joint_move, sequence
@@ -81,7 +81,7 @@ def _connect(args, desc):
 
     if not args.port:
         raise PortNotFound("no port: give --port or set HILBRIDGE_PORT")
-    dev = connect(args.port, robot=desc, timeout_s=args.reply_timeout, baudrate=args.baud)
+    dev = connect(args.port, robot=desc, timeout_s=reply_timeout_s(args), baudrate=args.baud)
     missing = [j.id for j in desc.joints if j.id not in dev.axes]
     if missing:
         dev.close()
@@ -296,9 +296,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help=f"robot description the device serves (default {DEFAULT_ROBOT})")
     p.add_argument("--profile", choices=PROFILES, default="quintic",
                    help="shape of each segment (default quintic)")
-    p.add_argument("--rate", type=positive(float), default=50.0, metavar="HZ",
-                   help="goal streaming rate (default 50)")
-    p.add_argument("--tol", type=positive(float), default=DEFAULT_TOL_COUNTS, metavar="COUNTS",
+    p.add_argument("--rate", type=positive(float, at_least=0.1, at_most=1000), default=50.0,
+                   metavar="HZ", help="goal streaming rate, 0.1..1000 (default 50)")
+    p.add_argument("--tol", type=non_negative(float), default=DEFAULT_TOL_COUNTS, metavar="COUNTS",
                    help=f"settled when every joint is this close to its goal (default "
                         f"{DEFAULT_TOL_COUNTS})")
     p.add_argument("--timeout", type=positive(float), default=10.0, metavar="S",
@@ -313,7 +313,7 @@ def add_parsers(sub) -> None:
     for axis in ("x", "y", "z"):
         p.add_argument(axis, type=finite, metavar=axis.upper(), help=f"{axis}, m (base frame)")
     _common(p)
-    p.add_argument("--duration", type=positive(float), default=2.0, metavar="S",
+    p.add_argument("--duration", type=positive(float, at_most=3600), default=2.0, metavar="S",
                    help="duration of the move (default 2)")
     p.add_argument("--branch", choices=BRANCH_NAMES,
                    help="IK branch (seed 3-DOF arm); default: the one nearest the present joints")
@@ -327,6 +327,6 @@ def add_parsers(sub) -> None:
     _common(p)
     p.add_argument("--out", default="path.png", metavar="PNG",
                    help="plot of commanded vs actual path (default path.png)")
-    p.add_argument("--lead-in", type=positive(float), default=2.0, metavar="S",
+    p.add_argument("--lead-in", type=positive(float, at_most=3600), default=2.0, metavar="S",
                    help="time to reach a first point given at t = 0 (default 2)")
     p.set_defaults(run=cmd_path)

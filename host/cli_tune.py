@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from host.cli_args import add_link_options
+from host.cli_args import add_link_options, reply_timeout_s
 from host.errors import UsageError
 from host.tuning import METHODS
 
@@ -223,7 +223,7 @@ def cmd_tune(args) -> int:
                     args.port,
                     robot=None,
                     ids=[src.dxl_id],
-                    timeout_s=args.reply_timeout,
+                    timeout_s=reply_timeout_s(args),
                     baudrate=args.baud,
                 )
             )

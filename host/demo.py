@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from host.cli_args import reply_timeout_s
 from host.cli_move import StreamResult, plot_path, present_q, stream
 from host.device import Device, connect
 from host.errors import HilbridgeError
@@ -227,7 +228,7 @@ def main(args) -> int:
             port = stack.enter_context(embedded_emulator(ref))
             print(f"embedded emulator ({robot.name}) on {port}", file=sys.stderr)
         dev = stack.enter_context(
-            connect(port, robot=robot, timeout_s=args.reply_timeout, baudrate=args.baud)
+            connect(port, robot=robot, timeout_s=reply_timeout_s(args), baudrate=args.baud)
         )
         reached, results = run(dev, out_dir, chain)
     print(table(reached))

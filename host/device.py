@@ -11,6 +11,7 @@ with host.connect("/dev/pts/3") as dev:           # scans the bus; joint units f
 from __future__ import annotations
 
 import math
+import operator
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -325,8 +326,11 @@ def connect(
     """
     if not timeout_s > 0 or not math.isfinite(timeout_s):
         raise UsageError(f"timeout_s must be a positive number of seconds, got {timeout_s!r}")
-    if not isinstance(baudrate, int) or baudrate <= 0:
-        raise UsageError(f"baudrate must be a positive integer, got {baudrate!r}")
+    try:
+        if isinstance(baudrate, bool) or operator.index(baudrate) <= 0:
+            raise TypeError
+    except TypeError:
+        raise UsageError(f"baudrate must be a positive integer, got {baudrate!r}") from None
     if interface == "can":
         from host.canopen_device import CanDevice, open_client
 

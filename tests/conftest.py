@@ -130,7 +130,8 @@ def board():
 def sdk_latency(monkeypatch):
     """dynamixel_sdk allows LATENCY_TIMER (16 ms, a USB adapter's latency setting) twice per reply.
     A pty has no USB latency but a loaded 2-core CI machine can deschedule the emulator for longer,
-    so the SDK's tests set the allowance as a user of a slow adapter would (its only knob)."""
+    so the SDK's tests set the allowance as a user of a slow adapter would (its only knob): 250 ms
+    a reply, as the CLI's tests allow (tests/test_cli_e2e.py REPLY_TIMEOUT_S)."""
     import dynamixel_sdk.port_handler
 
-    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 50)
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 125)

@@ -148,11 +148,18 @@ REFUSED = [
     (("goals", "1=5", "--wait", "--timeout", "0"), 2, ("argument --timeout", "positive, not 0")),
     (("goals", "1=nan"), 1, ("the goal of ID 1 must be a finite number",)),
     (("goals", "1=5", "2=0", "1=6"), 1, ("ID 1 is given twice", "'1=6'")),
-    (("state", "--watch", "0"), 2, ("argument --watch", "positive, not 0")),
+    (("state", "--watch", "0"), 2, ("argument --watch", "in [0.001, 1000], not 0")),
+    (("state", "--watch", "1e-300"), 2, ("argument --watch", "in [0.001, 1000]")),
     (("state", "--watch", "10", "--count", "0"), 2, ("argument --count", "positive, not 0")),
-    (("ping", "--reply-timeout", "nan"), 2, ("argument --reply-timeout", "positive, not nan")),
-    (("ping", "--baud", "fast"), 2, ("argument --baud", "a number, not 'fast'")),
-    (("ping",), 2, ("argument --reply-timeout", "positive, not -1")),  # $HILBRIDGE_REPLY_TIMEOUT
+    (("ping", "--reply-timeout", "nan"), 2, ("argument --reply-timeout", "in (0, 60], not nan")),
+    (("ping", "--reply-timeout", "1e300"), 2, ("argument --reply-timeout", "in (0, 60]")),
+    (("ping", "--baud", "fast"), 2, ("argument --baud", "an integer, not 'fast'")),
+    (("ping", "--baud", "1e6"), 2, ("argument --baud", "an integer, not '1e6'")),
+    (("ping",), 1, ("$HILBRIDGE_REPLY_TIMEOUT must be in (0, 60], not -1",)),  # (set below)
+    (("set", "--id", "1", "profile_velocity", "inf", "--si"), 1, ("'inf' is not a number",)),
+    (("move", "--rate", "1e-300", "0.1", "0", "0.1"), 2, ("argument --rate", "in [0.1, 1000]")),
+    (("move", "--duration", "1e300", "0.1", "0", "0.1"), 2, ("argument --duration", "(0, 3600]")),
+    (("move", "--tol", "-1", "0.1", "0", "0.1"), 2, ("argument --tol", "zero or more")),
     (("move", "--baud", "-9600", "0.1", "0", "0.1"), 2, ("argument --baud", "positive")),
     (("tune", "--motor", "seed004", "--reply-timeout", "0"), 2, ("argument --reply-timeout",)),
     (("move", "nan", "0", "0.1"), 2, ("argument X", "finite number, not nan")),
@@ -176,6 +183,15 @@ def test_bad_values_are_refused_in_one_line_naming_the_option(argv, code, needle
     assert err[-1].startswith(f"hilbridge {argv[0]}: error: "), err
     for needle in needles:
         assert needle in err[-1], err[-1]
+
+
+def test_a_bad_reply_timeout_variable_is_named_and_only_where_a_port_is_opened(capsys,
+                                                                               monkeypatch):
+    monkeypatch.setenv("HILBRIDGE_REPLY_TIMEOUT", "soon")
+    assert main(["get", "--list"]) == 0
+    assert main(["ping", "--port", "loop://"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["hilbridge ping: error: $HILBRIDGE_REPLY_TIMEOUT must be a number, not 'soon'"]
 
 
 def test_get_list_needs_no_port(offline):

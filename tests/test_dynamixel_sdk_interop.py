@@ -105,6 +105,7 @@ def test_sdk_sync_write_goals_and_sync_read_them_reached(sdk):
     previous: dict[int, int] = {}
     while True:
         assert rest.txRxPacket() == dxl.COMM_SUCCESS
+        assert all(rest.isAvailable(i, MOVING, PRESENT_POSITION + 4 - MOVING) for i in IDS)
         present = {i: signed32(rest.getData(i, PRESENT_POSITION, 4)) for i in IDS}
         still = {i: rest.getData(i, MOVING, 1) == 0
                  and rest.getData(i, MOVING_STATUS, 1) & IN_POSITION for i in IDS}

@@ -3,12 +3,14 @@
 The native board's HAL takes the plant's current and supply as they are (sim_device/csrc/board.c);
 the avr tier's ELF converts the ADC samples simavr raises from the same plant: a 140 mV/A sense
 output of |I| on A0..A2 signed by the bridge's DIR pin, and the supply through an 11:1 divider on A3
-(firmware/arduino/hal_avr.c). One ADC step is 5000/1024 mV: 34.9 mA and 0.54 dV. The Uno build has
-no current sense wired: its Present Current reads 0.
+(firmware/arduino/hal_avr.c), simavr's conversion brought to the datasheet's by the harness
+(sim_device/avr/harness.c raise_analog_mV). One ADC step is 5000/1024 mV: 34.9 mA and 0.54 dV.
+The Uno build has no current sense wired: its Present Current reads 0.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 
 import pytest
@@ -92,6 +94,21 @@ def test_present_input_voltage_is_the_supply(tier):
         for dxl_id in (1, 2, 3):
             dV = read(board, dxl_id, PRESENT_INPUT_VOLTAGE, 2)
             assert abs(dV - DRIVE.motor.V_supply_V * 10) <= tol_dV, dV
+
+
+@requires_avr()
+@pytest.mark.parametrize("supply_V", [6.0, 9.6, 12.0, 14.8, 24.0, 36.0, 48.0])
+def test_avr_input_voltage_reads_the_middle_of_the_adc_step(supply_V):
+    """The supply is static, so the reading's error is the conversion's alone: the middle of the
+    ADC's step rounded to 0.1 V is within half a step and half a unit (flooring both, as before,
+    read up to a step and a unit low: 24.0 V as 23.9)."""
+    from sim_device.avr import AvrBoard
+
+    motor = dataclasses.replace(DRIVE.motor, V_supply_V=supply_V)
+    with AvrBoard(axes=3, motor=dataclasses.replace(DRIVE, motor=motor)) as board:
+        board.step(0.01)
+        dV = read(board, 1, PRESENT_INPUT_VOLTAGE, 2)
+    assert abs(dV - supply_V * 10) <= TIERS["avr"][2], dV
 
 
 @requires_avr()

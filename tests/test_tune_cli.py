@@ -94,6 +94,10 @@ def test_robot_joint_on_the_emulator_uses_the_joints_drive(tmp_path):
             ("--motor", "seed004", "--methods", "margin", "--pm", "89", "--wc", "3000"),
             ("margin: no PID gives PM 89 deg at wc 3000 rad/s",),
         ),
+        (  # (an OverflowError traceback before)
+            ("--motor", "seed004", "--methods", "pole", "--settling", "1e-300"),
+            ("pole: a 1e-300 s settling time", "beyond the Nyquist frequency 3142"),
+        ),
     ],
 )
 def test_bad_input_is_one_line_on_stderr(args, fragments):

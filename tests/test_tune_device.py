@@ -7,7 +7,7 @@ import pytest
 from host import control_table as ct
 from host.cli_tune import lockstep_emulator
 from host.tuning import methods
-from host.tuning.experiments import DeviceExperiments
+from host.tuning.experiments import DeviceExperiments, Record, _start_unsampled_ticks
 from host.tuning.gains import PID
 from host.tuning.plant import from_preset
 from motor_models.presets import get_drive
@@ -102,3 +102,44 @@ def test_a_gain_the_table_cannot_hold_is_refused_before_anything_moves(seed_devi
     with pytest.raises(ValueError, match=r"POSITION_P_GAIN: gain 500 .* outside the table's 0\.\."):
         ex.step(PID(500.0), 100, 0.05)
     assert seed_device.client.read_item(1, ct.POSITION_P_GAIN) == ct.POSITION_P_GAIN.default
+
+
+class _LateStartHost(DeviceExperiments):
+    """A realtime host descheduled right after its first goal write: the first record misses the
+    ten ticks after the write (as if the sampler slept through them), later ones are complete."""
+
+    realtime = True
+    records = 0
+
+    def _record(self, n_ticks, on_sample=None, tick0=None):
+        rec = super()._record(n_ticks, on_sample, tick0)
+        self.records += 1
+        if self.records > 1:
+            return rec
+        late = rec.tick >= rec.tick[0] + 10
+        return Record(rec.tick[late], rec.u[late], rec.y[late], rec.host_period_s)
+
+
+def test_a_realtime_step_whose_start_went_unsampled_is_run_again():
+    """t = 0 is the first tick that shows the goal acting; a start the host did not sample could
+    lie earlier, so the step is run again rather than compared shifted."""
+    pid = PID(0.6, 12.0, 0.0077)
+    with lockstep_emulator([get_drive("seed004")]) as dev:
+        clean = DeviceExperiments(dev, 1).step(pid, 200, 0.1)
+    with lockstep_emulator([get_drive("seed004")]) as dev:
+        host = _LateStartHost(dev, 1)
+        again = host.step(pid, 200, 0.1)
+    assert host.records == 2
+    np.testing.assert_array_equal(again.t, clean.t)
+    # (the second run starts where the first left the shaft: within a count of the first start)
+    assert np.max(np.abs(again.y - clean.y)) <= 2
+
+
+@pytest.mark.parametrize("ticks, tick_before, first, unsampled", [
+    ((10, 11, 12), 10, 11, 0),   # the tick before the start was sampled
+    ((10, 15, 16), 10, 15, 4),   # 11..14 unseen
+    ((14, 15), 10, 14, 3),       # nothing sampled after the write until 14: 11..13 unseen
+])
+def test_start_unsampled_ticks(ticks, tick_before, first, unsampled):
+    rec = Record(np.array(ticks), np.zeros(len(ticks)), np.zeros(len(ticks)), 1e-4)
+    assert _start_unsampled_ticks(rec, tick_before, first) == unsampled

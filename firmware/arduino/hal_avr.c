@@ -389,8 +389,10 @@ int16_t hal_current_read_mA(uint8_t axis)
 #if CS_CHANNELS > 0
     if (axis >= HB_AXES)
         return 0;
-    /* mA = (adc + 1/2) * 5000 mV / 1024 / (mV per A) * 1000 */
-    int16_t mA = (int16_t)adc_scale_q10(current_adc[axis], 5000000ul / HB_CS_MV_PER_A);
+    /* mA = (adc + 1/2) * 5000 mV / 1024 / (mV per A) * 1000, at most 32.767 A (a floating
+     * input near 5 V must not read as a negative current) */
+    uint16_t abs_mA = adc_scale_q10(current_adc[axis], 5000000ul / HB_CS_MV_PER_A);
+    int16_t mA = abs_mA > INT16_MAX ? INT16_MAX : (int16_t)abs_mA;
     /* the sense output gives |I|; the bridge's direction gives the sign: IN of the one port, not
      * a pointer from a table */
     return (CS_DIR_PORT & cs_dir_bit[axis]) ? (int16_t)-mA : mA;

@@ -96,6 +96,19 @@ def _first_acting_tick(rec: Record, tick_before: int, acted: np.ndarray) -> int:
     return int(rec.tick[hit][0]) if hit.any() else tick_before + 1
 
 
+# A realtime step whose start the host did not sample tick by tick (descheduled right after the
+# goal write) is run again: its t = 0 could lie that many ticks earlier than found, which shows as
+# a mismatch with the prediction that the device did not make.
+STEP_START_ATTEMPTS = 3
+
+
+def _start_unsampled_ticks(rec: Record, tick_before: int, first: int) -> int:
+    """Ticks before `first` that no sample saw, back to the last sample (or tick_before): how many
+    ticks earlier than found the start could be (0 when the tick before it was sampled)."""
+    seen = rec.tick[(rec.tick >= tick_before) & (rec.tick < first)]
+    return first - 1 - (int(seen[-1]) if seen.size else tick_before)
+
+
 class DeviceExperiments:
     """The experiments of host.tuning.methods (open_loop_step, relay) and the verification step,
     run on axis dxl_id of a connected Device. The clock is the transport's own for a lockstep
@@ -293,20 +306,23 @@ class DeviceExperiments:
         t_end s. The Response's t = 0 is the tick that first acts on the new goal."""
         raw = pid.to_table()
         step_counts = int(round(step_counts))
-        with self.restored():
-            self._to_rest()
-            self._write("OPERATING_MODE", MODE_POSITION)
-            self._write("PROFILE_VELOCITY", 0)
-            self._write("PROFILE_ACCELERATION", 0)
-            for name, value in raw.items():
-                self._write(name, value)
-            self._write("TORQUE_ENABLE", 1)
-            self.clock.sleep(IDLE_TICKS * self.tick_s)
-            tick_before, _, y0 = self._sample()
-            self._write("GOAL_POSITION", y0 + step_counts)
-            rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
-        # a step through a non-zero gain moves the PWM at the first tick that sees the new goal
-        first = _first_acting_tick(rec, tick_before, rec.u != 0)
+        for _ in range(STEP_START_ATTEMPTS):
+            with self.restored():
+                self._to_rest()
+                self._write("OPERATING_MODE", MODE_POSITION)
+                self._write("PROFILE_VELOCITY", 0)
+                self._write("PROFILE_ACCELERATION", 0)
+                for name, value in raw.items():
+                    self._write(name, value)
+                self._write("TORQUE_ENABLE", 1)
+                self.clock.sleep(IDLE_TICKS * self.tick_s)
+                tick_before, _, y0 = self._sample()
+                self._write("GOAL_POSITION", y0 + step_counts)
+                rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
+            # a step through a non-zero gain moves the PWM at the first tick that sees the goal
+            first = _first_acting_tick(rec, tick_before, rec.u != 0)
+            if not self.realtime or _start_unsampled_ticks(rec, tick_before, first) == 0:
+                break
         keep = rec.tick >= first
         t = (rec.tick[keep] - first) * self.tick_s
         y = rec.y[keep] - y0

@@ -137,6 +137,11 @@ def _design(method: str, g, fw: FirmwareLoop, experiments, spec: TuneSpec) -> PI
             speed = check(g, margin.design(g, pm_deg, None, "PID", fw), fw).wc_rad_s / 4.0
             settling_s = 4.0 / (speed * pole_placement.damping_from_overshoot(overshoot_pct))
         rho = pole_placement.dominant_pole(overshoot_pct=overshoot_pct, settling_s=settling_s)
+        if fw is not None and abs(rho) >= math.pi / fw.dt_s:
+            raise ValueError(
+                f"a {settling_s:.4g} s settling time puts the poles at {abs(rho):.4g} rad/s, "
+                f"beyond the Nyquist frequency {math.pi / fw.dt_s:.4g}"
+            )
         return pole_placement.pid_place(g, rho)
     raise ValueError(f"unknown method {method!r}; methods are {', '.join(METHODS)}")
 

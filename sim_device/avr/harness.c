@@ -83,6 +83,15 @@ static const board_map_t uno_map = {
 
 #define CS_MV_PER_A 140.0  /* hal_avr.h HB_CS_MV_PER_A */
 #define VIN_DIVIDER 11.0   /* hal_avr.h HB_VIN_DIVIDER */
+
+/* An analog pin at v_mV as simavr takes it. simavr converts floor(mV * 1023 / Vref); the chip's
+ * datasheet conversion is floor(Vin * 1024 / Vref), which the firmware's scaling assumes (at
+ * 48 V the difference is a tenth of a volt): the pin is raised at 1024/1023 of its voltage, in
+ * whole mV (+-0.5 mV). */
+static void raise_analog_mV(avr_irq_t *pin, double v_mV)
+{
+    avr_raise_irq(pin, (uint32_t)lround(v_mV * 1024.0 / 1023.0));
+}
 #define BOOT_S 0.05        /* run from reset before the board counts as powered on */
 
 #define EDGE_CAP 8192u
@@ -366,7 +375,7 @@ static void plant_steps_begin(hb_avr_t *b)
         V[k] = a->voltage_V = bridge_voltage(b, k, &a->duty);
         /* the sense outputs at the start of the step (the ADC samples within it) */
         if (k < b->map->cs_axes)
-            avr_raise_irq(b->adc[k], (uint32_t)lround(fabs(pl->i_A) * CS_MV_PER_A));
+            raise_analog_mV(b->adc[k], fabs(pl->i_A) * CS_MV_PER_A);
         x0_of[k] = pl->theta_rad * pl->counts_per_rad;
     }
     if (b->arm)
@@ -635,7 +644,7 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
     for (uint32_t k = 0; k < map->cs_axes; k++)
         b->adc[k] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + k);
     b->adc[HB_AVR_MAX_AXES] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + map->vin_adc);
-    avr_raise_irq(b->adc[HB_AVR_MAX_AXES], (uint32_t)lround(b->v_supply_V * 1000.0 / VIN_DIVIDER));
+    raise_analog_mV(b->adc[HB_AVR_MAX_AXES], b->v_supply_V * 1000.0 / VIN_DIVIDER);
     /* simavr polls a pin that falls while its INTn is in low-level mode (ISC = 00, the reset
      * value) every cycle for as long as it stays low, whether the interrupt is enabled or not and
      * even after the firmware has chosen any-edge mode: an encoder at rest on a low level would
