@@ -46,6 +46,15 @@ def requires_avr():
     return pytest.mark.skipif(reason is not None, reason=reason or "")
 
 
+def avr_board(name: str):
+    """A lockstep AvrBoard running the build `name` of sim_device.avr.board.BOARDS (mega,
+    mega-1axis, uno) with its axes."""
+    from sim_device.avr import AvrBoard
+    from sim_device.avr.board import BOARDS
+
+    return AvrBoard(axes=BOARDS[name].axes, elf=BOARDS[name].elf)
+
+
 def u32(board, name: str) -> int:
     """The uint32 global `name` of the program the board runs."""
     return struct.unpack("<I", board.peek(board.symbol(name), 4))[0]

@@ -43,3 +43,20 @@ def sync_write(addr: int, size: int, values: dict[int, int]) -> bytes:
     for dxl_id, value in values.items():
         params += bytes([dxl_id]) + value.to_bytes(size, "little", signed=value < 0)
     return packet(BROADCAST, SYNC_WRITE, params)
+
+
+READ, WRITE = 0x02, 0x03
+
+
+def read(board, dxl_id: int, addr: int, size: int, signed: bool = True) -> int:
+    """An item read over a lockstep board's wire (board.transact): its value; AssertionError on
+    an error status (0x80, the alert bit, is not one: a Hardware Error Status bit is set)."""
+    status = board.transact(packet(dxl_id, READ, struct.pack("<HH", addr, size)))
+    assert status[8] & 0x7F == 0, status.hex(" ")
+    return int.from_bytes(status[9:9 + size], "little", signed=signed)
+
+
+def write(board, dxl_id: int, addr: int, data: bytes) -> None:
+    """A WRITE over a lockstep board's wire; AssertionError unless the status has no error."""
+    status = board.transact(packet(dxl_id, WRITE, struct.pack("<H", addr) + data))
+    assert status[8] == 0, f"WRITE {addr} to ID {dxl_id}: error {status[8]:#x}"

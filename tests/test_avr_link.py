@@ -11,7 +11,8 @@ import struct
 
 import pytest
 from avr_support import ROOT, requires_avr
-from dxl_wire import BROADCAST, packet, sync_write
+from avr_support import avr_board as board
+from dxl_wire import BROADCAST, packet, read, sync_write
 
 from host.control_table import ITEMS
 from sim_device.avr.board import BOARDS
@@ -22,18 +23,6 @@ PING, READ, WRITE, REG_WRITE, ACTION, FACTORY_RESET, REBOOT = 1, 2, 3, 4, 5, 6, 
 SYNC_READ, BULK_READ, BULK_WRITE = 0x82, 0x92, 0x93
 F_CPU = 16_000_000
 BYTE_S = 10 / 1_000_000  # 8N1 at the default 1 Mbit/s
-
-
-def board(name: str):
-    from sim_device.avr import AvrBoard
-
-    return AvrBoard(axes=BOARDS[name].axes, elf=BOARDS[name].elf)
-
-
-def read(b, dxl_id: int, addr: int, size: int) -> int:
-    status = b.transact(packet(dxl_id, READ, struct.pack("<HH", addr, size)))
-    assert status[8] & 0x7F == 0, status.hex()
-    return int.from_bytes(status[9:9 + size], "little", signed=True)
 
 
 def statuses(b, pkt: bytes, n: int) -> list[bytes]:

@@ -13,28 +13,16 @@ import numpy as np
 from avr_support import ROOT, check_program, requires_avr
 from avr_support import u32 as read_u32
 from conftest import start_emulator
-from dxl_wire import packet
+from dxl_wire import read, write
 
 pytestmark = requires_avr()
 
-READ, WRITE = 2, 3
 TORQUE_ENABLE, HARDWARE_ERROR_STATUS, PROFILE_ACCELERATION = 64, 70, 108
 GOAL_POSITION, PRESENT_POSITION = 116, 132
 ENCODER_ERROR = 0x08
 # A profile that keeps the seed motor's encoder well below the ISR's limit (test_missed_edges):
 # 20000 counts/s = 9.8 rev/s of the 2048-count encoder.
 PROFILE_VEL_CPS, PROFILE_ACC_CPS2 = 20_000, 200_000
-
-
-def write(board, dxl_id: int, addr: int, data: bytes) -> None:
-    status = board.transact(packet(dxl_id, WRITE, struct.pack("<H", addr) + data))
-    assert status[8] == 0, f"WRITE {addr} to ID {dxl_id}: error {status[8]:#x}"
-
-
-def read(board, dxl_id: int, addr: int, size: int, signed: bool = True) -> int:
-    status = board.transact(packet(dxl_id, READ, struct.pack("<HH", addr, size)))
-    assert status[8] & 0x7F == 0  # 0x80 is the alert bit (a Hardware Error Status bit is set)
-    return int.from_bytes(status[9:9 + size], "little", signed=signed)
 
 
 def start_profiled(board, axes: int) -> None:

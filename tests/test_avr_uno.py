@@ -10,9 +10,10 @@ import math
 import struct
 
 import pytest
+from avr_support import avr_board as board
 from avr_support import requires_avr
-from dxl_wire import BROADCAST, crc16, packet, sync_write
-from test_avr_link import BYTE_S, F_CPU, SYNC_READ, board, lost_bytes, read
+from dxl_wire import BROADCAST, crc16, packet, read, sync_write
+from test_avr_link import BYTE_S, F_CPU, SYNC_READ, lost_bytes
 
 from sim_device.avr.board import BOARDS
 

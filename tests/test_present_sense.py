@@ -11,15 +11,13 @@ The Uno build has no current sense wired: its Present Current reads 0.
 from __future__ import annotations
 
 import dataclasses
-import struct
 
 import pytest
-from avr_support import requires_avr
-from dxl_wire import packet
+from avr_support import avr_board, requires_avr
+from dxl_wire import read, write
 
 from motor_models.presets import get_drive
 
-READ, WRITE = 2, 3
 TORQUE_ENABLE, PRESENT_CURRENT, PRESENT_INPUT_VOLTAGE = 64, 126, 144
 DRIVE = get_drive("seed004")
 HOLD_CURRENT_A = 0.5  # the load is chosen to need this much to hold the goal
@@ -30,28 +28,10 @@ CURRENT_STEP_MA = ADC_MV / 140 * 1000  # one ADC step of the avr tier's current 
 VOLTAGE_STEP_DV = ADC_MV * 11 / 100
 
 
-def read(board, dxl_id: int, addr: int, size: int) -> int:
-    status = board.transact(packet(dxl_id, READ, struct.pack("<HH", addr, size)))
-    assert status[8] & 0x7F == 0, status.hex(" ")
-    return int.from_bytes(status[9:9 + size], "little", signed=True)
-
-
-def write(board, dxl_id: int, addr: int, data: bytes) -> None:
-    status = board.transact(packet(dxl_id, WRITE, struct.pack("<H", addr) + data))
-    assert status[8] == 0, status.hex(" ")
-
-
 def native_board():
     from sim_device.board import Board
 
     return Board(axes=3)
-
-
-def avr_board(name: str):
-    from sim_device.avr import AvrBoard
-    from sim_device.avr.board import BOARDS
-
-    return AvrBoard(axes=BOARDS[name].axes, elf=BOARDS[name].elf)
 
 
 # The held shaft slips within its friction band, so the current moves by up to ~7 mA between the

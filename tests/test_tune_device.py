@@ -120,19 +120,25 @@ class _LateStartHost(DeviceExperiments):
         return Record(rec.tick[late], rec.u[late], rec.y[late], rec.host_period_s)
 
 
-def test_a_realtime_step_whose_start_went_unsampled_is_run_again():
-    """t = 0 is the first tick that shows the goal acting; a start the host did not sample could
-    lie earlier, so the step is run again rather than compared shifted."""
-    pid = PID(0.6, 12.0, 0.0077)
+@pytest.mark.parametrize("experiment", [
+    lambda ex: (lambda r: (r.t, r.y))(ex.step(PID(0.6, 12.0, 0.0077), 200, 0.1)),
+    lambda ex: ex.open_loop_step(100, 0.06),
+], ids=["step", "open_loop_step"])
+def test_a_realtime_record_whose_start_went_unsampled_is_run_again(experiment):
+    """t = 0 is the first tick that shows the input acting; a start the host did not sample could
+    lie earlier, so the experiment is run again rather than compared or fitted shifted."""
     with lockstep_emulator([get_drive("seed004")]) as dev:
-        clean = DeviceExperiments(dev, 1).step(pid, 200, 0.1)
+        t_clean, y_clean = experiment(DeviceExperiments(dev, 1))
     with lockstep_emulator([get_drive("seed004")]) as dev:
         host = _LateStartHost(dev, 1)
-        again = host.step(pid, 200, 0.1)
+        t_again, y_again = experiment(host)
     assert host.records == 2
-    np.testing.assert_array_equal(again.t, clean.t)
-    # (the second run starts where the first left the shaft: within a count of the first start)
-    assert np.max(np.abs(again.y - clean.y)) <= 2
+    # (the record ends n ticks after the write, so a tick more or less may follow t = 0; and the
+    # second run starts where the first left the shaft: within a count of the first start)
+    n = min(len(t_again), len(t_clean))
+    assert abs(len(t_again) - len(t_clean)) <= 1 and n > 50
+    np.testing.assert_array_equal(t_again[:n], t_clean[:n])
+    assert np.max(np.abs(y_again[:n] - y_clean[:n])) <= 2
 
 
 @pytest.mark.parametrize("ticks, tick_before, first, unsampled", [

@@ -18,16 +18,20 @@
     std \p + \o + 2, \c
     std \p + \o + 3, \d
 .endm
+/* a..d op= the field, byte by byte through r0: op1 on the low byte, op on the rest (carry) */
+.macro OP32 op1, op, a, b, c, d, p, o
+    ldd r0, \p + \o
+    \op1 \a, r0
+    ldd r0, \p + \o + 1
+    \op \b, r0
+    ldd r0, \p + \o + 2
+    \op \c, r0
+    ldd r0, \p + \o + 3
+    \op \d, r0
+.endm
 /* the flags of a..d - field (CP32), of field - a..d (RCP32) */
 .macro CP32 a, b, c, d, p, o
-    ldd r0, \p + \o
-    cp \a, r0
-    ldd r0, \p + \o + 1
-    cpc \b, r0
-    ldd r0, \p + \o + 2
-    cpc \c, r0
-    ldd r0, \p + \o + 3
-    cpc \d, r0
+    OP32 cp, cpc, \a, \b, \c, \d, \p, \o
 .endm
 .macro RCP32 a, b, c, d, p, o
     ldd r0, \p + \o
@@ -41,24 +45,10 @@
 .endm
 /* a..d += field, a..d -= field */
 .macro ADD32 a, b, c, d, p, o
-    ldd r0, \p + \o
-    add \a, r0
-    ldd r0, \p + \o + 1
-    adc \b, r0
-    ldd r0, \p + \o + 2
-    adc \c, r0
-    ldd r0, \p + \o + 3
-    adc \d, r0
+    OP32 add, adc, \a, \b, \c, \d, \p, \o
 .endm
 .macro SUB32 a, b, c, d, p, o
-    ldd r0, \p + \o
-    sub \a, r0
-    ldd r0, \p + \o + 1
-    sbc \b, r0
-    ldd r0, \p + \o + 2
-    sbc \c, r0
-    ldd r0, \p + \o + 3
-    sbc \d, r0
+    OP32 sub, sbc, \a, \b, \c, \d, \p, \o
 .endm
 /* a..d = the constant k (a..d in r16..r31) */
 .macro LDI32 a, b, c, d, k

@@ -11,6 +11,13 @@
  */
 #include "hal_avr.h"
 
+/* A loop that overran a period (a long packet) has missed periods - 1 ticks: they run now, back
+ * to back, each of one period, so the loops keep the coefficients of their period.  One tick of
+ * n periods would make them compute new ones (~10 000 cycles an axis, floats) and so run late
+ * again: after a 3-axis SYNC_WRITE that chain lasted ~20 ms, at ~400 Hz.  Beyond HB_CATCH_UP
+ * periods (a stall, not a packet) the oldest ones are taken as one longer tick. */
+#define HB_CATCH_UP 4u
+
 /* Out of line (the linker would inline both into loop()): one symbol each for a profiler, the
  * debugger and the simavr harness' cycle probes (sim_device/avr).
  *
@@ -19,13 +26,6 @@
  * only through the asm statement below, which tells the compiler that every register but r1 is
  * clobbered, so nothing of loop()'s waits in one across the call.  OS_task, not OS_main:
  * interrupts are on while it moves SP for its frame.  used: the asm is its only reference. */
-/* A loop that overran a period (a long packet) has missed periods - 1 ticks: they run now, back
- * to back, each of one period, so the loops keep the coefficients of their period.  One tick of
- * n periods would make them compute new ones (~10 000 cycles an axis, floats) and so run late
- * again: after a 3-axis SYNC_WRITE that chain lasted ~20 ms, at ~400 Hz.  Beyond HB_CATCH_UP
- * periods (a stall, not a packet) the oldest ones are taken as one longer tick. */
-#define HB_CATCH_UP 4u
-
 extern "C" __attribute__((noinline, used, OS_task)) void hb_control_tick(uint8_t periods)
 {
     uint8_t n = periods;

@@ -8,6 +8,7 @@
  *
  * avr-gcc's ABI: p in r25:r24; r18..r27, r30, r31, r0 clobbered.
  */
+#include "avr_fields.h"
 #include "profile_avr.h"
 
     .text
@@ -16,37 +17,10 @@
 profile_advance:
     movw r30, r24
     PROFILE_X_PLUS_DX          ; x += dx, dx in r25:r18
-    ldd r26, Z + (PR_DDX + PR_Q32_FRAC)    ; dx += ddx
-    add r18, r26
-    ldd r26, Z + (PR_DDX + PR_Q32_FRAC) + 1
-    adc r19, r26
-    ldd r26, Z + (PR_DDX + PR_Q32_FRAC) + 2
-    adc r20, r26
-    ldd r26, Z + (PR_DDX + PR_Q32_FRAC) + 3
-    adc r21, r26
-    ldd r26, Z + PR_DDX
-    adc r22, r26
-    ldd r26, Z + PR_DDX + 1
-    adc r23, r26
-    ldd r26, Z + PR_DDX + 2
-    adc r24, r26
-    ldd r26, Z + PR_DDX + 3
-    adc r25, r26
-    std Z + (PR_DX + PR_Q32_FRAC), r18
-    std Z + (PR_DX + PR_Q32_FRAC) + 1, r19
-    std Z + (PR_DX + PR_Q32_FRAC) + 2, r20
-    std Z + (PR_DX + PR_Q32_FRAC) + 3, r21
-    std Z + PR_DX, r22
-    std Z + PR_DX + 1, r23
-    std Z + PR_DX + 2, r24
-    std Z + PR_DX + 3, r25
-    ldd r18, Z + PR_DV_Q8       ; v += dv
-    ldd r19, Z + PR_DV_Q8 + 1
-    ldd r20, Z + PR_DV_Q8 + 2
-    ldd r21, Z + PR_DV_Q8 + 3
-    ACC add, PR_VEL_Q8, r18
-    ACC adc, PR_VEL_Q8 + 1, r19
-    ACC adc, PR_VEL_Q8 + 2, r20
-    ACC adc, PR_VEL_Q8 + 3, r21
+    OP32 add, adc, r18, r19, r20, r21, Z, PR_DDX + PR_Q32_FRAC ; dx += ddx
+    OP32 adc, adc, r22, r23, r24, r25, Z, PR_DDX
+    ST32 Z, PR_DX + PR_Q32_FRAC, r18, r19, r20, r21
+    ST32 Z, PR_DX, r22, r23, r24, r25
+    FIELD_PLUS add, PR_VEL_Q8, PR_DV_Q8, r18, r19, r20, r21 ; v += dv
     ret
     .size profile_advance, . - profile_advance

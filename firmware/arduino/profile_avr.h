@@ -1,5 +1,5 @@
-/* profile_avr.h -- the progression's x += dx as a macro for profile_avr.S and axis_tick_avr.S
- * (the offsets: axis_avr_layout.h). */
+/* profile_avr.h -- the progression's sums (x += dx, v += dv) as macros for profile_avr.S and
+ * axis_tick_avr.S (the offsets: axis_avr_layout.h). */
 #ifndef PROFILE_AVR_H
 #define PROFILE_AVR_H
 
@@ -14,24 +14,23 @@
     std Z + \dst, r26
 .endm
 
+/* the 4-byte field at Z + dst += the one at Z + src, which stays in a..d (op1: add for a sum's
+ * low bytes, adc to go on with a carry: ldd and std leave it) */
+.macro FIELD_PLUS op1, dst, src, a, b, c, d
+    ldd \a, Z + \src
+    ldd \b, Z + \src + 1
+    ldd \c, Z + \src + 2
+    ldd \d, Z + \src + 3
+    ACC \op1, \dst, \a
+    ACC adc, \dst + 1, \b
+    ACC adc, \dst + 2, \c
+    ACC adc, \dst + 3, \d
+.endm
+
 /* x += dx, Z the profile; dx stays in r21:r18 (fraction) and r25:r22 (counts); r26 clobbered */
 .macro PROFILE_X_PLUS_DX
-    ldd r18, Z + PR_DX + PR_Q32_FRAC
-    ldd r19, Z + PR_DX + PR_Q32_FRAC + 1
-    ldd r20, Z + PR_DX + PR_Q32_FRAC + 2
-    ldd r21, Z + PR_DX + PR_Q32_FRAC + 3
-    ldd r22, Z + PR_DX
-    ldd r23, Z + PR_DX + 1
-    ldd r24, Z + PR_DX + 2
-    ldd r25, Z + PR_DX + 3
-    ACC add, PR_POS_FRAC, r18
-    ACC adc, PR_POS_FRAC + 1, r19
-    ACC adc, PR_POS_FRAC + 2, r20
-    ACC adc, PR_POS_FRAC + 3, r21
-    ACC adc, PR_POS_COUNTS, r22
-    ACC adc, PR_POS_COUNTS + 1, r23
-    ACC adc, PR_POS_COUNTS + 2, r24
-    ACC adc, PR_POS_COUNTS + 3, r25
+    FIELD_PLUS add, PR_POS_FRAC, PR_DX + PR_Q32_FRAC, r18, r19, r20, r21
+    FIELD_PLUS adc, PR_POS_COUNTS, PR_DX, r22, r23, r24, r25
 .endm
 
 #endif

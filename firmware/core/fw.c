@@ -84,7 +84,6 @@ static void configure_axis(fw_t *fw, uint8_t k)
     axis_configure(&fw->axis[k], &cfg);
 }
 
-/* Start axis k from its table, as after power-up: controller state cleared, torque off. */
 /* Axis k's Bus Watchdog (its table) into watchdog_set; its timer from 0. */
 static void watchdog_armed(fw_t *fw, uint8_t k)
 {
@@ -96,6 +95,7 @@ static void watchdog_armed(fw_t *fw, uint8_t k)
     fw->watchdog_ms[k] = 0;
 }
 
+/* Start axis k from its table, as after power-up: controller state cleared, torque off. */
 static void start_axis(fw_t *fw, uint8_t k)
 {
     axis_t *ax = &fw->axis[k];

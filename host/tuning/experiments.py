@@ -96,10 +96,10 @@ def _first_acting_tick(rec: Record, tick_before: int, acted: np.ndarray) -> int:
     return int(rec.tick[hit][0]) if hit.any() else tick_before + 1
 
 
-# A realtime step whose start the host did not sample tick by tick (descheduled right after the
-# goal write) is run again: its t = 0 could lie that many ticks earlier than found, which shows as
-# a mismatch with the prediction that the device did not make.
-STEP_START_ATTEMPTS = 3
+# A realtime record whose start the host did not sample tick by tick (descheduled right after the
+# write that starts it) is run again: its t = 0 could lie that many ticks earlier than found,
+# which shows as a mismatch with the prediction (or a wrong delay in a fit) the device did not make.
+START_ATTEMPTS = 3
 
 
 def _start_unsampled_ticks(rec: Record, tick_before: int, first: int) -> int:
@@ -219,20 +219,38 @@ class DeviceExperiments:
         self._write("TORQUE_ENABLE", 1)
         self.clock.sleep(IDLE_TICKS * self.tick_s)
 
+    def _response(self, prepare, write, t_end: float, acted, after=None):
+        """Inside restored(): prepare(), then write(y0) the input that starts the experiment at the
+        sampled position y0, record t_end s, after(). (record, the tick that first applied the
+        write, found by acted(record), y0); run again (START_ATTEMPTS) when realtime sampling
+        missed ticks just before that tick."""
+        for _ in range(START_ATTEMPTS):
+            with self.restored():
+                prepare()
+                tick_before, _, y0 = self._sample()
+                write(y0)
+                rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
+                if after is not None:
+                    after()
+            first = _first_acting_tick(rec, tick_before, acted(rec))
+            if not self.realtime or _start_unsampled_ticks(rec, tick_before, first) == 0:
+                break
+        return rec, first, y0
+
     # -- experiments -----------------------------------------------------------------------------
 
     def open_loop_step(self, pwm: float, t_end: float) -> tuple[np.ndarray, np.ndarray]:
         """(t, counts) of a Goal PWM step 0 -> pwm at t = 0 in Operating Mode 16, one value per
         tick (t = 0: the tick that first applies it)."""
         pwm = int(round(pwm))
-        with self.restored():
-            self._start(MODE_PWM)
-            tick_before, _, y0 = self._sample()
-            self._write("GOAL_PWM", pwm)
-            rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
-            self._write("GOAL_PWM", 0)
+        rec, first, y0 = self._response(
+            lambda: self._start(MODE_PWM),
+            lambda y0: self._write("GOAL_PWM", pwm),
+            t_end,
+            lambda rec: rec.u == pwm,
+            after=lambda: self._write("GOAL_PWM", 0),
+        )
         ticks, y, _ = rec.uniform()
-        first = _first_acting_tick(rec, tick_before, rec.u == pwm)
         keep = ticks >= first
         return (ticks[keep] - first) * self.tick_s, y[keep] - y0
 
@@ -306,23 +324,22 @@ class DeviceExperiments:
         t_end s. The Response's t = 0 is the tick that first acts on the new goal."""
         raw = pid.to_table()
         step_counts = int(round(step_counts))
-        for _ in range(STEP_START_ATTEMPTS):
-            with self.restored():
-                self._to_rest()
-                self._write("OPERATING_MODE", MODE_POSITION)
-                self._write("PROFILE_VELOCITY", 0)
-                self._write("PROFILE_ACCELERATION", 0)
-                for name, value in raw.items():
-                    self._write(name, value)
-                self._write("TORQUE_ENABLE", 1)
-                self.clock.sleep(IDLE_TICKS * self.tick_s)
-                tick_before, _, y0 = self._sample()
-                self._write("GOAL_POSITION", y0 + step_counts)
-                rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
-            # a step through a non-zero gain moves the PWM at the first tick that sees the goal
-            first = _first_acting_tick(rec, tick_before, rec.u != 0)
-            if not self.realtime or _start_unsampled_ticks(rec, tick_before, first) == 0:
-                break
+
+        def prepare() -> None:
+            self._to_rest()
+            self._write("OPERATING_MODE", MODE_POSITION)
+            self._write("PROFILE_VELOCITY", 0)
+            self._write("PROFILE_ACCELERATION", 0)
+            for name, value in raw.items():
+                self._write(name, value)
+            self._write("TORQUE_ENABLE", 1)
+            self.clock.sleep(IDLE_TICKS * self.tick_s)
+
+        # a step through a non-zero gain moves the PWM at the first tick that sees the goal
+        rec, first, y0 = self._response(
+            prepare, lambda y0: self._write("GOAL_POSITION", y0 + step_counts), t_end,
+            lambda rec: rec.u != 0,
+        )
         keep = rec.tick >= first
         t = (rec.tick[keep] - first) * self.tick_s
         y = rec.y[keep] - y0
