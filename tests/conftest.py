@@ -12,8 +12,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 ROOT = Path(__file__).resolve().parent.parent
+
+# Property tests explore new random inputs on every local run (that is how they find cases); in
+# CI (.ci/run sets HYPOTHESIS_PROFILE=ci) they draw the same inputs every time, so a submission's
+# result is its code's, not the draw's. A case a local run finds goes into the test as an @example
+# or into an issue.
+settings.register_profile("ci", derandomize=True, database=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 EMULATOR_START_TIMEOUT_S = 20.0
 
 

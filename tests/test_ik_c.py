@@ -294,3 +294,14 @@ def test_random_reachable_poses_are_solved(name, q):
     assert res.success, f"residual {res.error:.3g} after {res.iterations} steps"
     assert residual(chain, res.q, target) < 1e-8
     np.testing.assert_allclose(chain.fk(res.q), target, atol=1e-8)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known: LM creeps at a target where the Jacobian loses two ranks (singular values 4.8e-6 and "
+    "7e-17): 30 starts x 40 steps end at 1.7e-8 > tol 1e-8 (200 steps reach 9.9e-9); found by "
+    "the property test above, 2026-12-14"))
+def test_a_doubly_singular_pose_is_solved():
+    chain = ARMS["faraman-at2"]
+    target = chain.fk(np.array([0.0, 0.0, -1.26122632, 1.0, 3.0, 0.0]))
+    res = solve_numerical(chain, target, seeds=30)
+    assert res.success, f"residual {res.error:.3g} after {res.iterations} steps"
