@@ -45,6 +45,11 @@
 #ifndef FW_NO_CURRENT_SENSE
 #define FW_NO_CURRENT_SENSE
 #endif
+/* The compatibility profiles (compat.h) do not fit the Uno's 32 KB of flash: it serves
+ * hilbridge's own table only (docs/compat.md). */
+#ifndef FW_NO_PROFILES
+#define FW_NO_PROFILES
+#endif
 /* Uno, 2 KB of RAM: room for two axes, and one PID dt slot per loop (pid.h) */
 #ifndef FW_MAX_AXES
 #define FW_MAX_AXES 2

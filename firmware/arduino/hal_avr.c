@@ -225,6 +225,8 @@ static volatile uint8_t rx_buf[RX_RING], tx_buf[TX_RING];
 static volatile uint16_t rx_head, rx_tail;
 static volatile uint8_t tx_head, tx_tail; /* free-running, mod 256 */
 static bool tx_used;  /* a byte was sent since the last baud change: TXC is meaningful */
+/* a status waits for its Return Delay Time (the timer's compare C lets it go: Mega only) */
+static volatile bool tx_held;
 /* Received bytes lost: the ring was full (the loop did not drain it in time), or the USART lost
  * one (DOR0: this interrupt came after two more bytes).  The packet they belonged to fails its
  * CRC and is dropped whole; the slave resynchronises on the next header (dxl_slave.h). */
@@ -276,11 +278,45 @@ void hal_uart_write(const uint8_t *data, uint16_t len)
         }
         tx_buf[tx_head % TX_RING] = data[k];
         tx_head++;
-        UCSR0B |= _BV(UDRIE0);
+        if (!tx_held)
+            UCSR0B |= _BV(UDRIE0);
     }
     if (len)
         tx_used = true;
 }
+
+/* Return Delay Time (hal.h): the reply is held until Timer5 (1 kHz, 4 us a count, TOP 249) has
+ * counted us / 4 further, when compare C lets it go; at most 508 us, within one period.  Only
+ * the first status of a burst waits (the ring is not empty for the others), and none while an
+ * earlier reply is still going out.  The Uno (Timer2 has no third compare) answers at once. */
+void hal_uart_reply_delay_us(uint32_t us)
+{
+#if defined(__AVR_ATmega2560__)
+    uint8_t counts = (uint8_t)(us > 996u ? 249u : us / 4u);
+    if (counts == 0u || tx_head != tx_tail)
+        return;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        uint16_t at = TCNT5 + counts;
+        OCR5C = at > 249u ? at - 250u : at;
+        TIFR5 = _BV(OCF5C);
+        TIMSK5 |= _BV(OCIE5C);
+        tx_held = true;
+    }
+#else
+    (void)us;
+#endif
+}
+
+#if defined(__AVR_ATmega2560__)
+ISR(TIMER5_COMPC_vect)
+{
+    TIMSK5 &= (uint8_t)~_BV(OCIE5C);
+    tx_held = false;
+    if (tx_head != tx_tail)
+        UCSR0B |= _BV(UDRIE0);
+}
+#endif
 
 void hal_uart_set_baud(uint32_t baud)
 {

@@ -10,6 +10,7 @@
 
 #include "crc16.h"
 #include "hal.h"
+#include "xseries.h"
 
 #define CT_IS_SIGNED_U false
 #define CT_IS_SIGNED_S true
@@ -39,14 +40,47 @@ bool ct_item_at(uint16_t addr, ct_item_t *item)
     }
 }
 
+/* t's item starting at addr: hilbridge's, or its profile's (xseries.h). */
+static bool item_at(const ct_t *t, uint16_t addr, ct_item_t *item)
+{
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        return xs_item_at(t->profile, addr, item);
+#endif
+    (void)t;
+    return ct_item_at(addr, item);
+}
+
+/* One past t's last address. */
+static uint16_t table_end(const ct_t *t)
+{
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        return xs_table_end(t->profile);
+#endif
+    (void)t;
+    return CT_SIZE;
+}
+
 /* The item that holds byte addr (items are at most 4 bytes wide). */
-static bool item_covering(uint16_t addr, ct_item_t *item)
+static bool item_covering(const ct_t *t, uint16_t addr, ct_item_t *item)
 {
     for (uint16_t back = 0; back < 4u && back <= addr; back++) {
-        if (ct_item_at((uint16_t)(addr - back), item))
+        if (item_at(t, (uint16_t)(addr - back), item))
             return item->addr + item->size > addr;
     }
     return false;
+}
+
+uint8_t ct_read_byte(const ct_t *t, uint16_t addr)
+{
+    if (addr < CT_SIZE)
+        return t->image[addr];
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        return xs_read_byte(t, addr);
+#endif
+    return 0u;
 }
 
 uint32_t ct_get(const ct_t *t, uint16_t addr, uint8_t size)
@@ -83,7 +117,7 @@ void ct_put(ct_t *t, uint16_t addr, uint8_t size, uint32_t value)
  * judged on this view instead of a copy of the image (147 bytes of stack and two memcpy per
  * check, which the ATmega328P has neither the RAM nor the time for). */
 typedef struct {
-    const uint8_t *image;
+    const ct_t *t;
     const uint8_t *data;
     uint16_t addr, len;
 } ct_view_t;
@@ -91,7 +125,7 @@ typedef struct {
 static uint8_t view_byte(const ct_view_t *v, uint16_t a)
 {
     uint16_t off = (uint16_t)(a - v->addr); /* wraps to >= len below addr */
-    return off < v->len ? v->data[off] : v->image[a];
+    return off < v->len ? v->data[off] : ct_read_byte(v->t, a);
 }
 
 static int32_t item_value(const ct_view_t *v, const ct_item_t *it)
@@ -110,10 +144,21 @@ static bool in_range(const ct_item_t *it, int32_t v)
 
 void ct_factory_defaults(ct_t *t, uint8_t k)
 {
+    ct_factory_defaults_as(t, k, NULL);
+}
+
+void ct_factory_defaults_as(ct_t *t, uint8_t k, const compat_config_t *config)
+{
     memset(t, 0, sizeof *t);
 #define CT_ITEM(name, a, sz, sg, ar, ac, d, mn, mx) ct_put(t, (a), (sz), (uint32_t)(int32_t)(d));
 #include "control_table.def"
 #undef CT_ITEM
+#ifndef FW_NO_PROFILES
+    if (config != NULL && config->profile != COMPAT_NATIVE)
+        xs_select(t, config);
+#else
+    (void)config;
+#endif
     t->image[CT_ADDR_ID] = (uint8_t)(CT_DEFAULT_ID + k);
 }
 
@@ -121,7 +166,12 @@ void ct_factory_reset(ct_t *t, uint8_t k, uint8_t option)
 {
     uint8_t id = t->image[CT_ADDR_ID];
     uint8_t baud = t->image[CT_ADDR_BAUD_RATE];
+#ifndef FW_NO_PROFILES
+    compat_config_t config = {t->profile, t->compat.counts_per_rev};
+    ct_factory_defaults_as(t, k, &config);
+#else
     ct_factory_defaults(t, k);
+#endif
     if (option == CT_RESET_KEEP_ID || option == CT_RESET_KEEP_ID_BAUD)
         t->image[CT_ADDR_ID] = id;
     if (option == CT_RESET_KEEP_ID_BAUD)
@@ -147,6 +197,15 @@ ct_err_t ct_read_check(uint16_t addr, uint16_t len)
     return CT_OK;
 }
 
+ct_err_t ct_read_check_of(const ct_t *t, uint16_t addr, uint16_t len)
+{
+    if (len == 0)
+        return CT_ERR_DATA_LENGTH;
+    if ((uint32_t)addr + len > table_end(t))
+        return CT_ERR_ACCESS;
+    return CT_OK;
+}
+
 bool ct_range_touches(uint16_t addr, uint16_t len, uint16_t item_addr, uint8_t item_size)
 {
     return (uint32_t)addr < (uint32_t)item_addr + item_size &&
@@ -158,12 +217,12 @@ static ct_err_t check_shape(const ct_t *t, uint16_t addr, uint16_t len)
 {
     if (len == 0)
         return CT_ERR_DATA_LENGTH;
-    if ((uint32_t)addr + len > CT_SIZE)
+    if ((uint32_t)addr + len > table_end(t))
         return CT_ERR_ACCESS;
     uint16_t end = (uint16_t)(addr + len);
     for (uint16_t a = addr; a < end;) {
         ct_item_t it;
-        if (!item_covering(a, &it))
+        if (!item_covering(t, a, &it))
             return CT_ERR_ACCESS;
         if (it.addr < a || it.addr + it.size > end)
             return CT_ERR_DATA_LENGTH;
@@ -191,7 +250,7 @@ static int32_t abs32(int32_t v)
 static int32_t limit_value(const ct_view_t *v, uint16_t addr)
 {
     ct_item_t lim;
-    ct_item_at(addr, &lim);
+    item_at(v->t, addr, &lim);
     return item_value(v, &lim);
 }
 
@@ -238,6 +297,10 @@ static ct_err_t check_value(const ct_view_t *cand, const ct_item_t *it, bool tri
     default:
         break;
     }
+#ifndef FW_NO_PROFILES
+    if (xs_active(cand->t) && xs_check_value(cand->t->profile, it->addr, v) != CT_OK)
+        return CT_ERR_DATA_RANGE;
+#endif
     uint16_t lim = magnitude_limit(it->addr);
     if (lim != 0 && abs32(v) > limit_value(cand, lim))
         return CT_ERR_DATA_LIMIT;
@@ -249,12 +312,12 @@ ct_err_t ct_check_write(const ct_t *t, uint16_t addr, const uint8_t *data, uint1
     ct_err_t err = check_shape(t, addr, len);
     if (err != CT_OK)
         return err;
-    const ct_view_t cand = {.image = t->image, .data = data, .addr = addr, .len = len};
+    const ct_view_t cand = {.t = t, .data = data, .addr = addr, .len = len};
     bool tripped = t->image[CT_ADDR_BUS_WATCHDOG] == CT_BUS_WATCHDOG_TRIPPED;
     uint16_t end = (uint16_t)(addr + len);
     for (uint16_t a = addr; a < end;) {
         ct_item_t it;
-        ct_item_at(a, &it); /* check_shape proved an item starts here */
+        item_at(t, a, &it); /* check_shape proved an item starts here */
         err = check_value(&cand, &it, tripped);
         if (err != CT_OK)
             return err;
@@ -265,6 +328,18 @@ ct_err_t ct_check_write(const ct_t *t, uint16_t addr, const uint8_t *data, uint1
 
 void ct_store(ct_t *t, uint16_t addr, const uint8_t *data, uint16_t len)
 {
+#ifndef FW_NO_PROFILES
+    if ((uint32_t)addr + len > CT_SIZE) { /* a profile's Indirect Address items */
+        for (uint16_t i = 0; i < len; i++) {
+            uint16_t a = (uint16_t)(addr + i);
+            if (a < CT_SIZE)
+                t->image[a] = data[i];
+            else
+                xs_store_byte(t, a, data[i]);
+        }
+        return;
+    }
+#endif
     memcpy(t->image + addr, data, len);
 }
 
@@ -300,6 +375,10 @@ void ct_axis_config(const ct_t *t, axis_config_t *cfg)
     cfg->profile_acc_cps2 = ct_get(t, CT_ADDR_PROFILE_ACCELERATION, CT_LEN_PROFILE_ACCELERATION);
     cfg->moving_threshold_cps = ct_get(t, CT_ADDR_MOVING_THRESHOLD, CT_LEN_MOVING_THRESHOLD);
     cfg->shutdown_mask = t->image[CT_ADDR_SHUTDOWN];
+#ifndef FW_NO_PROFILES
+    if (xs_active(t)) /* the profile's units into the axis' */
+        xs_axis_config(t, cfg);
+#endif
 }
 
 static const uint8_t ct_eeprom_magic[2] = {'H', 'B'};
@@ -309,11 +388,23 @@ static bool slot_fits(uint8_t k)
     return (uint32_t)(k + 1u) * CT_EEPROM_SLOT_SIZE <= HAL_EEPROM_SIZE;
 }
 
+/* The slot's layout version: a profile's table is another layout (its slot is not taken by
+ * another profile). */
+static uint8_t slot_version(const ct_t *t)
+{
+#ifndef FW_NO_PROFILES
+    return (uint8_t)(CT_EEPROM_VERSION + 16u * t->profile);
+#else
+    (void)t;
+    return CT_EEPROM_VERSION;
+#endif
+}
+
 bool ct_eeprom_save(const ct_t *t, uint8_t k)
 {
     if (!slot_fits(k))
         return false;
-    uint8_t head[3] = {ct_eeprom_magic[0], ct_eeprom_magic[1], CT_EEPROM_VERSION};
+    uint8_t head[3] = {ct_eeprom_magic[0], ct_eeprom_magic[1], slot_version(t)};
     uint16_t crc = crc16_update(0, head + 2, 1);
     crc = crc16_update(crc, t->image, CT_EEPROM_SIZE);
     uint8_t tail[2] = {(uint8_t)crc, (uint8_t)(crc >> 8)};
@@ -348,9 +439,9 @@ static uint16_t slot_crc(uint16_t base)
 }
 
 /* A writable EEPROM item starts at addr: the slot's copy of it is taken on load. */
-static bool stored_item_at(uint16_t addr, ct_item_t *it)
+static bool stored_item_at(const ct_t *t, uint16_t addr, ct_item_t *it)
 {
-    return ct_item_at(addr, it) && it->eeprom && it->writable;
+    return item_at(t, addr, it) && it->eeprom && it->writable;
 }
 
 /* The value rules of the writable EEPROM item it as the slot stores it, laid over the table. */
@@ -358,7 +449,7 @@ static ct_err_t check_stored(const ct_t *t, uint16_t base, const ct_item_t *it)
 {
     uint8_t raw[4];
     hal_eeprom_read((uint16_t)(base + CT_SLOT_AREA + it->addr), raw, it->size);
-    const ct_view_t stored = {.image = t->image, .data = raw, .addr = it->addr, .len = it->size};
+    const ct_view_t stored = {.t = t, .data = raw, .addr = it->addr, .len = it->size};
     return check_value(&stored, it, false);
 }
 
@@ -368,7 +459,7 @@ bool ct_eeprom_load(ct_t *t, uint8_t k)
         return false;
     uint16_t base = (uint16_t)(k * CT_EEPROM_SLOT_SIZE);
     if (slot_byte(base, 0) != ct_eeprom_magic[0] || slot_byte(base, 1) != ct_eeprom_magic[1] ||
-        slot_byte(base, 2) != CT_EEPROM_VERSION)
+        slot_byte(base, 2) != slot_version(t))
         return false;
     uint16_t crc = slot_crc(base);
     if (slot_byte(base, CT_SLOT_AREA + CT_EEPROM_SIZE) != (uint8_t)crc ||
@@ -379,11 +470,11 @@ bool ct_eeprom_load(ct_t *t, uint8_t k)
      * firmware.  Nothing is taken unless every item passes. */
     ct_item_t it;
     for (uint16_t a = 0; a < CT_EEPROM_SIZE; a++) {
-        if (stored_item_at(a, &it) && check_stored(t, base, &it) != CT_OK)
+        if (stored_item_at(t, a, &it) && check_stored(t, base, &it) != CT_OK)
             return false;
     }
     for (uint16_t a = 0; a < CT_EEPROM_SIZE; a++) {
-        if (stored_item_at(a, &it))
+        if (stored_item_at(t, a, &it))
             hal_eeprom_read((uint16_t)(base + CT_SLOT_AREA + a), t->image + a, it.size);
     }
     return true;

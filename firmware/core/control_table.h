@@ -28,6 +28,7 @@
 #include <stdint.h>
 
 #include "axis.h"
+#include "compat.h"
 
 /* Item addresses: CT_ADDR_<NAME> = address, CT_LEN_<NAME> = width in bytes. */
 enum {
@@ -74,7 +75,8 @@ enum {
 
 /* One item's descriptor, as in control_table.def. */
 typedef struct {
-    uint8_t addr, size;
+    uint16_t addr; /* (a profile's Indirect Address items lie beyond 255) */
+    uint8_t size;
     bool is_signed, eeprom, writable;
     int32_t def, min, max;
 } ct_item_t;
@@ -82,9 +84,15 @@ typedef struct {
 typedef struct {
     uint8_t image[CT_SIZE];
     /* REG_WRITE held until ACTION; valid while Registered Instruction (69) = 1 */
-    uint8_t reg_addr;
+    uint16_t reg_addr; /* (a profile's table reaches beyond 255) */
     uint8_t reg_len;
     uint8_t reg_data[CT_REG_MAX];
+#ifndef FW_NO_PROFILES
+    /* the compatibility profile the table presents (compat.h; COMPAT_NATIVE: this file's table),
+     * and its conversions and state beyond the image (xseries.h) */
+    uint8_t profile;
+    compat_axis_t compat;
+#endif
 } ct_t;
 
 /* Descriptor of the item starting at addr; false if no item starts there. */
@@ -92,6 +100,9 @@ bool ct_item_at(uint16_t addr, ct_item_t *item);
 
 /* Factory image of axis k (0-based): every item at its default, ID = CT_DEFAULT_ID + k. */
 void ct_factory_defaults(ct_t *t, uint8_t k);
+/* The same for an axis presenting config's profile (NULL, or a build without profiles: native);
+ * the profile's items at their defaults, its conversions made (xseries.h). */
+void ct_factory_defaults_as(ct_t *t, uint8_t k, const compat_config_t *config);
 /* FACTORY_RESET of axis k with option CT_RESET_*: defaults, keeping ID and/or baud rate. */
 void ct_factory_reset(ct_t *t, uint8_t k, uint8_t option);
 /* RAM items back to their defaults (after a reboot); the EEPROM area is kept. */
@@ -107,6 +118,10 @@ void ct_put(ct_t *t, uint16_t addr, uint8_t size, uint32_t value);
 /* READ of [addr, addr+len) (the bytes are image + addr): CT_ERR_ACCESS beyond the table,
  * CT_ERR_DATA_LENGTH for len == 0; any address inside the table may be read. */
 ct_err_t ct_read_check(uint16_t addr, uint16_t len);
+/* The same for t's table, whose profile may reach beyond CT_SIZE (xs_table_end); its bytes are
+ * ct_read_byte's. */
+ct_err_t ct_read_check_of(const ct_t *t, uint16_t addr, uint16_t len);
+uint8_t ct_read_byte(const ct_t *t, uint16_t addr);
 /* The write rules above without changing the table (REG_WRITE validates with this). */
 ct_err_t ct_check_write(const ct_t *t, uint16_t addr, const uint8_t *data, uint16_t len);
 /* Store data at [addr, addr+len) unchecked: for a write ct_check_write has just passed. */

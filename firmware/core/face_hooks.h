@@ -20,6 +20,9 @@ typedef struct {
     void (*factory_reset)(void *ctx, uint8_t axis, uint8_t option);
     /* a valid request addressed to axis arrived: communication for its bus watchdog */
     void (*heard)(void *ctx, uint8_t axis);
+    /* multi-turn reset of an axis at rest (Dynamixel CLEAR; the answer already queued); NULL in
+     * a build without compatibility profiles */
+    void (*clear)(void *ctx, uint8_t axis);
 } face_hooks_t;
 
 #endif

@@ -15,6 +15,7 @@
 
 #include "hal.h"
 #include "numeric.h"
+#include "xseries.h"
 
 /* The link clock counts a tick of at most this (its ms sum is 16 bits; time_us_rem + dt_us
  * stays inside 32). */
@@ -31,6 +32,10 @@ static void mirror_goals(fw_t *fw, uint8_t k)
     ct_put(t, CT_ADDR_GOAL_PWM, CT_LEN_GOAL_PWM, (uint32_t)(int32_t)ax->goal_pwm);
 #ifndef FW_NO_CURRENT_SENSE
     ct_put(t, CT_ADDR_GOAL_CURRENT, CT_LEN_GOAL_CURRENT, (uint32_t)(int32_t)ax->goal_current_mA);
+#endif
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        xs_goals(t); /* into the profile's units */
 #endif
 }
 
@@ -58,6 +63,10 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
            (uint32_t)axis_trajectory_position(ax));
     ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE,
            hal_input_voltage_read_dV());
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        xs_present(t); /* into the profile's units */
+#endif
 }
 
 /* Axis k's table after an applied write: its present values now; and whether its tick needs
@@ -127,9 +136,35 @@ static void start_axis(fw_t *fw, uint8_t k)
  * or invalid), RAM area at its defaults. */
 static void boot_axis(fw_t *fw, uint8_t k)
 {
+#ifndef FW_NO_PROFILES
+    ct_factory_defaults_as(&fw->table[k], k, &fw->config[k]);
+#else
     ct_factory_defaults(&fw->table[k], k);
+#endif
     ct_eeprom_load(&fw->table[k], k);
     start_axis(fw, k);
+}
+
+/* REBOOT / FACTORY_RESET of axis k.  An X-series servo's encoder is absolute: a profile's axis
+ * keeps the shaft's count and reads within one turn of it afterwards (the multi-turn reset). */
+static void reboot_axis(fw_t *fw, uint8_t k)
+{
+    axis_t *ax = &fw->axis[k];
+    qdec_t q = ax->qdec;
+    boot_axis(fw, k);
+#ifndef FW_NO_PROFILES
+    ct_t *t = &fw->table[k];
+    if (xs_active(t)) {
+        ax->qdec = q;
+        ax->present_position = ax->goal_position = qdec_read(&ax->qdec);
+        xs_clear_turns(t, ax->present_position);
+        configure_axis(fw, k); /* the position limits moved with the turns */
+        mirror_goals(fw, k);
+        refresh(fw, k);
+    }
+#else
+    (void)q;
+#endif
 }
 
 /* Make code the link's baud rate: every axis' Baud Rate item (and EEPROM) and the UART. */
@@ -155,6 +190,16 @@ static void set_link_baud(fw_t *fw, uint8_t code)
     ct_range_touches(addr, len, CT_ADDR_##FIRST,                                                  \
                      (uint8_t)(CT_ADDR_##LAST + CT_LEN_##LAST - CT_ADDR_##FIRST))
 
+/* A goal item of t as the axis takes it (a profile's in its units). */
+static int32_t goal_of(const ct_t *t, uint16_t addr, uint8_t size)
+{
+#ifndef FW_NO_PROFILES
+    if (xs_active(t))
+        return xs_goal_in(t, addr);
+#endif
+    return ct_get_s(t, addr, size);
+}
+
 /* Apply a successful write of [addr, addr+len) of axis k to the axis and the EEPROM. */
 static void on_written(void *ctx, uint8_t k, uint16_t addr, uint16_t len)
 {
@@ -169,14 +214,21 @@ static void on_written(void *ctx, uint8_t k, uint16_t addr, uint16_t len)
     if (TOUCHES_SPAN(MOVING_THRESHOLD, SHUTDOWN) ||
         TOUCHES_SPAN(VELOCITY_I_GAIN, POSITION_P_GAIN) ||
         TOUCHES_SPAN(CURRENT_I_GAIN, BACK_EMF_GAIN) ||
-        TOUCHES_SPAN(PROFILE_ACCELERATION, PROFILE_VELOCITY))
+        TOUCHES_SPAN(PROFILE_ACCELERATION, PROFILE_VELOCITY) ||
+        (xs_active(t) && addr < CT_EEPROM_SIZE)) /* Drive Mode, Homing Offset: the units */
         configure_axis(fw, k);
     bool goals_replaced = false;
     if (TOUCHES(OPERATING_MODE)) {
         axis_set_mode(ax, (axis_mode_t)t->image[CT_ADDR_OPERATING_MODE]);
         goals_replaced = true;
     }
-    if (TOUCHES(TORQUE_ENABLE)) {
+    bool torque_by_goal = false;
+#ifndef FW_NO_PROFILES
+    torque_by_goal = xs_active(t) && TOUCHES_SPAN(GOAL_PWM, GOAL_POSITION) && xs_torque_by_goal(t);
+    if (torque_by_goal) /* Drive Mode bit 3 */
+        t->image[CT_ADDR_TORQUE_ENABLE] = 1;
+#endif
+    if (TOUCHES(TORQUE_ENABLE) || torque_by_goal) {
         axis_set_torque(ax, t->image[CT_ADDR_TORQUE_ENABLE] != 0);
         goals_replaced = true;
     }
@@ -186,13 +238,25 @@ static void on_written(void *ctx, uint8_t k, uint16_t addr, uint16_t len)
             axis_release_stop(ax);
     }
     if (TOUCHES(GOAL_PWM))
-        axis_set_goal_pwm(ax, (int16_t)ct_get_s(t, CT_ADDR_GOAL_PWM, CT_LEN_GOAL_PWM));
+        axis_set_goal_pwm(ax, (int16_t)goal_of(t, CT_ADDR_GOAL_PWM, CT_LEN_GOAL_PWM));
     if (TOUCHES(GOAL_CURRENT))
-        axis_set_goal_current(ax, (int16_t)ct_get_s(t, CT_ADDR_GOAL_CURRENT, CT_LEN_GOAL_CURRENT));
-    if (TOUCHES(GOAL_VELOCITY))
-        axis_set_goal_velocity(ax, ct_get_s(t, CT_ADDR_GOAL_VELOCITY, CT_LEN_GOAL_VELOCITY));
-    if (TOUCHES(GOAL_POSITION))
-        axis_set_goal_position(ax, ct_get_s(t, CT_ADDR_GOAL_POSITION, CT_LEN_GOAL_POSITION));
+        axis_set_goal_current(ax, (int16_t)goal_of(t, CT_ADDR_GOAL_CURRENT, CT_LEN_GOAL_CURRENT));
+    if (TOUCHES(GOAL_VELOCITY)) {
+        int32_t v = goal_of(t, CT_ADDR_GOAL_VELOCITY, CT_LEN_GOAL_VELOCITY);
+#ifndef FW_NO_PROFILES
+        if (xs_active(t) && ax->mode == AXIS_MODE_VELOCITY)
+            xs_time_profile(t, ax, v);
+#endif
+        axis_set_goal_velocity(ax, v);
+    }
+    if (TOUCHES(GOAL_POSITION)) {
+        int32_t c = goal_of(t, CT_ADDR_GOAL_POSITION, CT_LEN_GOAL_POSITION);
+#ifndef FW_NO_PROFILES
+        if (xs_active(t) && axis_position_mode(ax->mode))
+            xs_time_profile(t, ax, c);
+#endif
+        axis_set_goal_position(ax, c);
+    }
     if (goals_replaced)
         mirror_goals(fw, k);
     refresh(fw, k);
@@ -200,7 +264,7 @@ static void on_written(void *ctx, uint8_t k, uint16_t addr, uint16_t len)
 
 static void on_reboot(void *ctx, uint8_t k)
 {
-    boot_axis(ctx, k);
+    reboot_axis(ctx, k);
 }
 
 static void on_factory_reset(void *ctx, uint8_t k, uint8_t option)
@@ -208,9 +272,21 @@ static void on_factory_reset(void *ctx, uint8_t k, uint8_t option)
     fw_t *fw = ctx;
     ct_factory_reset(&fw->table[k], k, option);
     ct_eeprom_save(&fw->table[k], k);
-    boot_axis(fw, k);
+    reboot_axis(fw, k);
     set_link_baud(fw, fw->table[k].image[CT_ADDR_BAUD_RATE]);
 }
+
+#ifndef FW_NO_PROFILES
+/* CLEAR of axis k (a profile's; the face checked that it is at rest). */
+static void on_clear(void *ctx, uint8_t k)
+{
+    fw_t *fw = ctx;
+    xs_clear_turns(&fw->table[k], fw->axis[k].present_position);
+    configure_axis(fw, k);
+    mirror_goals(fw, k);
+    refresh(fw, k);
+}
+#endif
 
 static void on_heard(void *ctx, uint8_t k)
 {
@@ -223,6 +299,9 @@ static const face_hooks_t fw_hooks = {
     .reboot = on_reboot,
     .factory_reset = on_factory_reset,
     .heard = on_heard,
+#ifndef FW_NO_PROFILES
+    .clear = on_clear,
+#endif
 };
 
 static dxl_device_t device(fw_t *fw)
@@ -231,6 +310,18 @@ static dxl_device_t device(fw_t *fw)
     return dev;
 }
 
+#ifndef FW_NO_PROFILES
+/* The board configuration of axis k (compat.h): the profile it presents, native if none.  Out of
+ * line: its buffer would give fw_init, inlined into the sketch's main(), a stack frame. */
+FW_OUTLINE static void load_config(fw_t *fw, uint8_t k)
+{
+    uint8_t rec[COMPAT_CONFIG_SIZE];
+    hal_eeprom_read((uint16_t)(COMPAT_CONFIG_ADDR + k * COMPAT_CONFIG_STRIDE), rec, sizeof rec);
+    if (!compat_config_decode(rec, &fw->config[k]))
+        fw->config[k].profile = COMPAT_NATIVE;
+}
+#endif
+
 /* ---- fw.h -------------------------------------------------------------------------------- */
 
 void fw_init(fw_t *fw, uint8_t n_axes)
@@ -238,6 +329,10 @@ void fw_init(fw_t *fw, uint8_t n_axes)
     memset(fw, 0, sizeof *fw);
     fw->n_axes = n_axes < 1u ? 1u : n_axes > FW_MAX_AXES ? FW_MAX_AXES : n_axes;
     dxl_slave_init(&fw->dxl);
+#ifndef FW_NO_PROFILES
+    for (uint8_t k = 0; k < fw->n_axes; k++)
+        load_config(fw, k);
+#endif
     for (uint8_t k = 0; k < fw->n_axes; k++)
         boot_axis(fw, k);
     fw->baud = fw->table[0].image[CT_ADDR_BAUD_RATE];

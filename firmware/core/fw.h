@@ -42,6 +42,9 @@ typedef struct {
     uint8_t current_rounds; /* hal_current_rounds at the last tick that read the senses */
 #endif
     bool stale; /* the tables' present values are older than the axes' (fw.c freshen) */
+#ifndef FW_NO_PROFILES
+    compat_config_t config[FW_MAX_AXES]; /* the profile each axis presents (compat.h) */
+#endif
     uint8_t baud;              /* Baud Rate (8) code of the link, shared by all axes */
 #ifndef FW_NO_CAN
     co_node_t can[FW_MAX_AXES]; /* CANopen node k + 1 of axis k */

@@ -37,6 +37,11 @@ void hal_uart_write(const uint8_t *data, uint16_t len);
 /* Reconfigure the link after a Baud Rate (8) write; called after the status packet is queued. */
 void hal_uart_set_baud(uint32_t baud);
 
+/* Return Delay Time: the bytes written from now on (a status packet) leave no sooner than us
+ * after the instruction packet that asked for them arrived.  Called before each status; a board
+ * takes the first call of a burst (a SYNC_READ's statuses follow the first at once). */
+void hal_uart_reply_delay_us(uint32_t us);
+
 /* One CAN 2.0A data frame out on the bus: 11-bit cob_id, len 0..8 bytes (CANopen uses no RTR and
  * no 29-bit IDs).  The board queues it; received frames come in through fw_can_rx() (fw.h).
  * A build with FW_NO_CAN defined (a board without a CAN controller) never calls it. */

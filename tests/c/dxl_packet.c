@@ -3,6 +3,8 @@
 #include <string.h>
 
 #include "crc16.h"
+#include "harness.h"
+#include "hal_test.h"
 
 uint16_t dxlp_build(uint8_t *out, uint8_t id, uint8_t inst, const uint8_t *params, uint16_t n)
 {
@@ -68,4 +70,26 @@ int dxlp_parse(const uint8_t *buf, uint16_t len, dxlp_status_t *out, int max)
         at = (uint16_t)(at + 7 + plen);
     }
     return count;
+}
+
+int dxlp_replies(dxlp_status_t *out, int max)
+{
+    CHECK(!hal_test_tx_overflow);
+    int n = dxlp_parse(hal_test_tx, hal_test_tx_len, out, max);
+    hal_test_tx_clear();
+    return n;
+}
+
+uint32_t dxlp_le(const uint8_t *p, int size)
+{
+    uint32_t v = 0;
+    for (int i = size - 1; i >= 0; i--)
+        v = (v << 8) | p[i];
+    return v;
+}
+
+void dxlp_put_le(uint8_t *p, uint32_t v, int size)
+{
+    for (int i = 0; i < size; i++)
+        p[i] = (uint8_t)(v >> (8 * i));
 }

@@ -23,5 +23,12 @@ uint16_t dxlp_build(uint8_t *out, uint8_t id, uint8_t inst, const uint8_t *param
 /* Split len bytes into status packets; returns how many, or -1 if anything is malformed (bad
  * header, instruction not 0x55, CRC mismatch, trailing bytes). */
 int dxlp_parse(const uint8_t *buf, uint16_t len, dxlp_status_t *out, int max);
+/* The status packets the recording HAL (hal_test.h) sent since the last call, into out; the
+ * record is cleared.  -1: malformed output. */
+int dxlp_replies(dxlp_status_t *out, int max);
+
+/* Little-endian fields of size bytes. */
+uint32_t dxlp_le(const uint8_t *p, int size);
+void dxlp_put_le(uint8_t *p, uint32_t v, int size);
 
 #endif

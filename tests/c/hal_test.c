@@ -21,6 +21,7 @@ bool hal_test_eeprom_out_of_range;
 uint32_t hal_test_baud;
 uint32_t hal_test_baud_changes;
 uint16_t hal_test_baud_tx_len;
+uint32_t hal_test_reply_delay_us;
 
 void hal_test_reset(void)
 {
@@ -37,6 +38,7 @@ void hal_test_reset(void)
     hal_test_baud = 0;
     hal_test_baud_changes = 0;
     hal_test_baud_tx_len = 0;
+    hal_test_reply_delay_us = 0;
 }
 
 void hal_test_tx_clear(void)
@@ -104,6 +106,11 @@ void hal_uart_set_baud(uint32_t baud)
     hal_test_baud = baud;
     hal_test_baud_changes++;
     hal_test_baud_tx_len = hal_test_tx_len;
+}
+
+void hal_uart_reply_delay_us(uint32_t us)
+{
+    hal_test_reply_delay_us = us;
 }
 
 static bool eeprom_range_ok(uint16_t addr, uint16_t len)

@@ -38,6 +38,7 @@ extern bool hal_test_eeprom_out_of_range;            /* an access beyond HAL_EEP
 extern uint32_t hal_test_baud;                       /* last hal_uart_set_baud, 0 = never set */
 extern uint32_t hal_test_baud_changes;
 extern uint16_t hal_test_baud_tx_len;                /* hal_test_tx_len at the last baud set */
+extern uint32_t hal_test_reply_delay_us;             /* the last hal_uart_reply_delay_us */
 
 /* Blank board: no TX, erased EEPROM, zero current, 24.0 V supply, no baud set. */
 void hal_test_reset(void);

@@ -30,13 +30,9 @@ static void send(uint8_t id, uint8_t inst, const uint8_t *params, uint16_t n)
     send_raw(pkt, dxlp_build(pkt, id, inst, params, n));
 }
 
-/* The status packets sent since the last call (-1: malformed output). */
 static int replies(void)
 {
-    CHECK(!hal_test_tx_overflow);
-    int n = dxlp_parse(hal_test_tx, hal_test_tx_len, st, 8);
-    hal_test_tx_clear();
-    return n;
+    return dxlp_replies(st, 8);
 }
 
 static void tick_ms(unsigned ms)
@@ -45,26 +41,12 @@ static void tick_ms(unsigned ms)
         fw_control_tick(&fw, 0.001f);
 }
 
-static void put_le(uint8_t *p, uint32_t v, int size)
-{
-    for (int i = 0; i < size; i++)
-        p[i] = (uint8_t)(v >> (8 * i));
-}
-
-static uint32_t le(const uint8_t *p, int size)
-{
-    uint32_t v = 0;
-    for (int i = size - 1; i >= 0; i--)
-        v = (v << 8) | p[i];
-    return v;
-}
-
 /* WRITE to one axis; returns the status' error byte (-1: no single status). */
 static int write_item(uint8_t id, uint16_t addr, uint32_t value, int size)
 {
     uint8_t p[6];
-    put_le(p, addr, 2);
-    put_le(p + 2, value, size);
+    dxlp_put_le(p, addr, 2);
+    dxlp_put_le(p + 2, value, size);
     send(id, DXL_INST_WRITE, p, (uint16_t)(2 + size));
     return replies() == 1 ? st[0].error : -1;
 }
@@ -73,12 +55,12 @@ static int write_item(uint8_t id, uint16_t addr, uint32_t value, int size)
 static long long read_item(uint8_t id, uint16_t addr, int size)
 {
     uint8_t p[4];
-    put_le(p, addr, 2);
-    put_le(p + 2, (uint32_t)size, 2);
+    dxlp_put_le(p, addr, 2);
+    dxlp_put_le(p + 2, (uint32_t)size, 2);
     send(id, DXL_INST_READ, p, 4);
     if (replies() != 1 || st[0].error != 0 || st[0].n != size || st[0].id != id)
         return -1;
-    return le(st[0].params, size);
+    return dxlp_le(st[0].params, size);
 }
 
 static void check_ping_reply(const dxlp_status_t *s, uint8_t id)
@@ -86,7 +68,7 @@ static void check_ping_reply(const dxlp_status_t *s, uint8_t id)
     CHECK_EQ_INT(s->id, id);
     CHECK_EQ_INT(s->error, 0);
     CHECK_EQ_INT(s->n, 3);
-    CHECK_EQ_INT(le(s->params, 2), CT_MODEL_NUMBER);
+    CHECK_EQ_INT(dxlp_le(s->params, 2), CT_MODEL_NUMBER);
     CHECK_EQ_INT(s->params[2], CT_FIRMWARE_VERSION);
 }
 
@@ -130,7 +112,7 @@ TEST(dxl_emanual_write_and_read_vectors)
     CHECK_EQ_INT(st[0].id, 1);
     CHECK_EQ_INT(st[0].n, 4);
     CHECK_EQ_INT(st[0].raw_len, 8);
-    int32_t pos = (int32_t)le(st[0].params, 4);
+    int32_t pos = (int32_t)dxlp_le(st[0].params, 4);
     CHECK(pos == 2 || pos == -2); /* two quadrature edges reached the axis */
     CHECK_EQ_INT(pos, fw.axis[0].present_position);
 }
@@ -351,12 +333,12 @@ TEST(dxl_oversize_packet_is_dropped)
     /* the longest packet that fits is still accepted: a SYNC_WRITE of 4-byte entries */
     uint8_t p[DXL_RX_BUF];
     uint16_t n = 0;
-    put_le(p, CT_ADDR_GOAL_POSITION, 2);
-    put_le(p + 2, 4, 2);
+    dxlp_put_le(p, CT_ADDR_GOAL_POSITION, 2);
+    dxlp_put_le(p + 2, 4, 2);
     n = 4;
     while (n + 5u <= DXL_RX_BUF - 10u) { /* 10 = header, INST, CRC */
         p[n] = (uint8_t)(n < 9 ? 3 : 100); /* axis 3 first, then IDs nobody has */
-        put_le(p + n + 1, 77, 4);
+        dxlp_put_le(p + n + 1, 77, 4);
         n = (uint16_t)(n + 5);
     }
     send(DXL_ID_BROADCAST, DXL_INST_SYNC_WRITE, p, n);
@@ -387,7 +369,7 @@ TEST(dxl_byte_stuffing_both_ways)
     CHECK_EQ_INT(replies(), 1);
     CHECK_EQ_INT(st[0].raw_len, 9);
     CHECK_EQ_INT(st[0].n, 4);
-    CHECK_EQ_INT(le(st[0].params, 4), 0x00FDFFFF);
+    CHECK_EQ_INT(dxlp_le(st[0].params, 4), 0x00FDFFFF);
 }
 
 TEST(dxl_sync_read_answers_in_listed_order)
@@ -403,7 +385,7 @@ TEST(dxl_sync_read_answers_in_listed_order)
         CHECK_EQ_INT(st[i].id, order[i]);
         CHECK_EQ_INT(st[i].error, 0);
         CHECK_EQ_INT(st[i].n, 4);
-        CHECK_EQ_INT(le(st[i].params, 4), 100u * order[i]);
+        CHECK_EQ_INT(dxlp_le(st[i].params, 4), 100u * order[i]);
     }
     /* an invalid range: every listed axis answers the error, without data */
     uint8_t bad[] = {140, 0, 10, 0, 2, 1};
@@ -425,9 +407,9 @@ TEST(dxl_bulk_read_answers_in_listed_order)
     send(DXL_ID_BROADCAST, DXL_INST_BULK_READ, p, sizeof p);
     CHECK_EQ_INT(replies(), 3);
     CHECK_EQ_INT(st[0].id, 2);
-    CHECK_EQ_INT((int16_t)le(st[0].params, 2), -321);
+    CHECK_EQ_INT((int16_t)dxlp_le(st[0].params, 2), -321);
     CHECK_EQ_INT(st[1].id, 1);
-    CHECK_EQ_INT(le(st[1].params, 2), 119);
+    CHECK_EQ_INT(dxlp_le(st[1].params, 2), 119);
     CHECK_EQ_INT(st[2].id, 3);
     CHECK_EQ_INT(st[2].n, 1);
     CHECK_EQ_INT(st[2].params[0], 3);

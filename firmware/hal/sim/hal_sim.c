@@ -94,6 +94,15 @@ void hal_uart_set_baud(uint32_t baud)
     current(__func__)->baud = baud;
 }
 
+void hal_uart_reply_delay_us(uint32_t us)
+{
+    sim_hal_t *hal = current(__func__);
+    if (us != 0u && hal->reply_delay_us == 0u) { /* the first of a burst */
+        hal->reply_delay_us = us;
+        hal->reply_delay_at = hal->tx_written;
+    }
+}
+
 void hal_can_send(uint16_t cob_id, const uint8_t *data, uint8_t len)
 {
     sim_hal_t *hal = current(__func__);

@@ -37,6 +37,10 @@ typedef struct {
     uint32_t tx_len;
     uint32_t tx_written;                  /* bytes ever queued (wraps; the board counts new bytes) */
     uint32_t tx_dropped;                  /* bytes lost because the queue was full */
+    /* Return Delay Time asked for (hal_uart_reply_delay_us) and not yet taken by the board: the
+     * bytes from tx_written = reply_delay_at on wait reply_delay_us */
+    uint32_t reply_delay_us;
+    uint32_t reply_delay_at;
     uint8_t eeprom[HAL_EEPROM_SIZE];
     /* CAN TX queue (FIFO ring of frames); the board drains it */
     sim_can_frame_t can_tx[SIM_HAL_CAN_TX_CAP];
