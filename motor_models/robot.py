@@ -66,6 +66,7 @@ DEVICE_JOINT_KEYS = frozenset(
         "zero_offset_counts",
         "min_rad",
         "max_rad",
+        "model",
     }
 )
 # the joint's link of the arm (kinematics, inertia)
@@ -160,6 +161,7 @@ class JointDescription:
     zero_offset_counts: int = 0
     min_rad: float | None = None
     max_rad: float | None = None
+    model: str | None = None  # the Dynamixel model the emulator presents (sim_device.compat)
     link: Link | None = None  # with a dh row: the link of the arm this joint moves
 
     def require(self, keys, why: str = "") -> None:
@@ -177,7 +179,7 @@ def _joint(table, where: str) -> JointDescription:
         raise RobotDescriptionError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
     keys = {}
     for key, kind in (("name", str), ("id", int), ("motor", str), ("counts_per_rev", int),
-                      ("zero_offset_counts", int)):
+                      ("zero_offset_counts", int), ("model", str)):
         if key in table:
             keys[key] = _typed(table, key, kind, where)
     for key in ("gear_ratio", "min_rad", "max_rad"):
@@ -250,6 +252,7 @@ class JointDrive:
     id: int
     drive: Drive
     zero_offset_counts: int = 0
+    model: str | None = None  # the Dynamixel X-series model it presents; None: hilbridge's own
 
     @property
     def zero_rad(self) -> float:
@@ -290,7 +293,7 @@ class RobotDescription:
             j.require(("motor", "gear_ratio", "counts_per_rev"), " (needed to emulate the joint)")
             drive = joint_drive(j.motor, j.gear_ratio, j.counts_per_rev, j.where)
             drives.append(JointDrive(name=j.name, id=j.id or 0, drive=drive,
-                                     zero_offset_counts=j.zero_offset_counts))
+                                     zero_offset_counts=j.zero_offset_counts, model=j.model))
         return RobotModel(name=self.name, joints=tuple(drives), arm=self.arm)
 
 

@@ -60,7 +60,8 @@ class LockstepBoard:
     """What every lockstep board shares: its lifetime, the wire bytes it sent, and transact().
 
     A subclass owns a C board at self._ptr and supplies _free(ptr), _tx_into(buf, cap) -> bytes
-    taken, write(data), run_steps(n), time_s and step_s."""
+    taken, _eeprom_into(buf, cap) and _eeprom_size, write(data), run_steps(n), time_s and
+    step_s."""
 
     _ptr = None
     n_axes = 0
@@ -134,6 +135,20 @@ class LockstepBoard:
             if self.time_s >= deadline:
                 raise TimeoutError(f"no status packet within {timeout_s} s of virtual time")
             self.run_steps(1)
+
+    def _power_on_eeprom(self, models, eeprom: bytes | None, size: int):
+        """The EEPROM buffer the C board powers on with (sim_device.compat.power_on_eeprom), or
+        None: erased."""
+        from sim_device.compat import power_on_eeprom
+
+        image = power_on_eeprom(models, self.drives, eeprom, size)
+        return None if image is None else ctypes.create_string_buffer(image, size)
+
+    def eeprom(self) -> bytes:
+        """The board's EEPROM as it is now (what `--eeprom FILE` saves)."""
+        buf = ctypes.create_string_buffer(self._eeprom_size)
+        n = self._eeprom_into(buf, self._eeprom_size)
+        return buf.raw[:n]
 
     def _axis(self, i: int) -> int:
         if not 0 <= i < self.n_axes:
@@ -229,18 +244,27 @@ class Board(LockstepBoard):
     between its motor and its joint; arm_zero_rad[k] is motor k's shaft angle at joint position 0
     (the power-on shaft angle is 0), arm_update_steps the physics steps between evaluations of
     M(q) and the bias (default: every sim_device.arm.ARM_UPDATE_S).
+
+    models: the Dynamixel X-series model each axis presents (sim_device.compat; None, or a None
+    entry: hilbridge's own table); eeprom: the EEPROM image the board powers on with (a saved
+    Board.eeprom(); None: erased), its configuration records replaced by models when given.
     """
+
+    _eeprom_size = lib.sim_board_eeprom_size()
 
     def __init__(self, axes: int = 3, motor: str | Drive | Sequence[str | Drive] = "seed004",
                  control_hz: float = 1000.0, physics_dt_s: float | None = None,
                  paced_uart: bool = False, arm=None, arm_zero_rad: Sequence[float] | None = None,
-                 arm_update_steps: int | None = None) -> None:
+                 arm_update_steps: int | None = None,
+                 models: Sequence[str | None] | None = None, eeprom: bytes | None = None) -> None:
         self._ptr = None
         if not isinstance(axes, int) or not 1 <= axes <= FW_MAX_AXES:
             raise ValueError(f"axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes!r}")
         v_supply_V, physics_dt_s = self._take_drives(axes, motor, arm, physics_dt_s)
+        ee = self._power_on_eeprom(models, eeprom, self._eeprom_size)
         cfg = BoardConfig(n_axes=axes, control_hz=control_hz, physics_dt_max_s=physics_dt_s,
-                          v_supply_V=v_supply_V, paced_uart=int(paced_uart))
+                          v_supply_V=v_supply_V, paced_uart=int(paced_uart),
+                          eeprom=ctypes.cast(ee, ctypes.c_void_p) if ee is not None else None)
         params = self._plant_params(self.drives, arm is not None)
         err = ctypes.c_char_p()
         self._ptr = lib.sim_board_new(ctypes.byref(cfg), params, ctypes.byref(err))
@@ -292,6 +316,9 @@ class Board(LockstepBoard):
     def baud(self) -> int:
         """The link rate the firmware configured, bit/s."""
         return lib.sim_board_baud(self.ptr)
+
+    def _eeprom_into(self, buf, cap: int) -> int:
+        return lib.sim_board_eeprom(self.ptr, buf, cap)
 
     @property
     def tx_dropped(self) -> int:

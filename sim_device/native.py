@@ -55,6 +55,7 @@ class BoardConfig(ctypes.Structure):
         ("physics_dt_max_s", c_double),
         ("v_supply_V", c_double),
         ("paced_uart", c_uint32),
+        ("eeprom", c_void_p),
     ]
 
 
@@ -92,6 +93,8 @@ _SIGNATURES = {
     "sim_board_tx": (c_uint32, [c_void_p, c_char_p, c_uint32]),
     "sim_board_tx_dropped": (c_uint32, [c_void_p]),
     "sim_board_baud": (c_uint32, [c_void_p]),
+    "sim_board_eeprom_size": (c_uint32, []),
+    "sim_board_eeprom": (c_uint32, [c_void_p, c_char_p, c_uint32]),
     "sim_board_axis_state": (c_int, [c_void_p, c_uint32, POINTER(AxisStateC)]),
     "sim_board_set_load_torque": (c_int, [c_void_p, c_uint32, c_double]),
     "sim_board_table_read": (c_uint32, [c_void_p, c_uint32, c_uint32, c_uint32]),

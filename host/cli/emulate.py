@@ -11,6 +11,12 @@ With --can [HOST:]PORT the same firmware is also a CANopen CiA 402 bus (node IDs
 socketcand server on loopback HOST (default 127.0.0.1; PORT 0 picks a free one), announced as the
 second line `can: socketcand HOST:PORT channel NAME`; python-can's `socketcand` interface connects
 to it unmodified, several clients at once, each seeing every frame the others and the board send.
+
+With --model the axes present a Dynamixel X-series model instead of hilbridge's own table (Model
+Number 18498): `--model xm430-w350` for every axis, `--model 1=xl430-w250,3=xl330-m288` per ID
+(the others native); a robot description's joints can name theirs (`model = "xm430-w350"`).
+docs/compat.md lists what each profile serves.  With --eeprom FILE the board powers on with the
+EEPROM saved in FILE (if it exists) and saves its EEPROM there when it stops.
 """
 
 from __future__ import annotations
@@ -61,20 +67,63 @@ def _check_avr(args) -> None:
                          f"(hal_avr.h HB_CONTROL_HZ), got --control-hz {args.control_hz:g}")
 
 
+def _models(args, n_axes: int) -> list[str | None] | None:
+    """--model as one entry per axis (None: native), or None without it."""
+    if args.model is None:
+        return None
+    from sim_device.compat import parse_model_spec
+
+    try:
+        return parse_model_spec(args.model, n_axes)
+    except ValueError as exc:
+        raise UsageError(f"--model {args.model}: {exc}") from None
+
+
+def _saved_eeprom(args) -> bytes | None:
+    """The image --eeprom FILE holds; None without --eeprom or before FILE exists."""
+    if args.eeprom is None or not os.path.exists(args.eeprom):
+        return None
+    try:
+        with open(args.eeprom, "rb") as f:
+            image = f.read()
+    except OSError as exc:
+        raise HilbridgeError(f"--eeprom {args.eeprom}: {exc.strerror}") from None
+    from sim_device.avr.board import AVR_EEPROM_SIZE
+
+    if len(image) != AVR_EEPROM_SIZE:
+        raise UsageError(f"--eeprom {args.eeprom}: holds {len(image)} bytes, an EEPROM image is "
+                         f"{AVR_EEPROM_SIZE} (HAL_EEPROM_SIZE)")
+    return image
+
+
+def _save_eeprom(args, board) -> None:
+    if args.eeprom is None:
+        return
+    try:
+        with open(args.eeprom, "wb") as f:
+            f.write(board.eeprom())
+    except OSError as exc:
+        raise HilbridgeError(f"--eeprom {args.eeprom}: {exc.strerror}") from None
+
+
 def _robot_board(args):
     """The board serving --robot, and what to call it; a description the emulator cannot serve
     is refused as the description's fault (exit 1)."""
     try:
         model = load_description(args.robot).model()
+    except ValueError as exc:
+        raise RobotDescriptionError(f"--robot {args.robot}: {exc}") from None
+    memory = {"models": _models(args, len(model.joints)), "eeprom": _saved_eeprom(args)}
+    try:
         if args.tier == "avr":  # the Mega 2560 ELF in simavr, the same arm plant on its pins
             from sim_device.avr.serve import avr_robot_board
 
-            board = avr_robot_board(model, _physics_dt_s(args))
+            board = avr_robot_board(model, _physics_dt_s(args), **memory)
         else:
             from sim_device.robot import robot_board
 
             board = robot_board(model, control_hz=args.control_hz,
-                                physics_dt_s=_physics_dt_s(args))
+                                physics_dt_s=_physics_dt_s(args), **memory)
     except ValueError as exc:  # either RobotDescriptionError, or what the board refuses
         raise RobotDescriptionError(f"--robot {args.robot}: {exc}") from None
     arm = f"arm {model.arm.name} coupled" if model.arm is not None else "no arm"
@@ -91,10 +140,12 @@ def _axes_board(args):
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     if args.tier == "avr":  # the Mega 2560 ELF in simavr (sim_device/avr)
-        from sim_device.avr.serve import avr_board
+        from sim_device.avr.serve import AVR_MAX_AXES, avr_board
+
+        n_max = AVR_MAX_AXES
 
         def make():
-            return avr_board(args.axes, preset.drive, _physics_dt_s(args))
+            return avr_board(args.axes, preset.drive, _physics_dt_s(args), **memory)
     else:
         # The native extension is loaded only when a board is made: other commands need not
         # load it.
@@ -103,10 +154,12 @@ def _axes_board(args):
 
         if not 1 <= args.axes <= FW_MAX_AXES:
             raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {args.axes}")
+        n_max = FW_MAX_AXES
 
         def make():
             return Board(axes=args.axes, motor=preset.drive, control_hz=args.control_hz,
-                         physics_dt_s=_physics_dt_s(args))
+                         physics_dt_s=_physics_dt_s(args), **memory)
+    memory = {"models": _models(args, min(args.axes, n_max)), "eeprom": _saved_eeprom(args)}
     try:
         return make(), preset.name
     except ValueError as exc:  # the axes, rate or step the board's config refuses
@@ -168,7 +221,7 @@ def _remove_link(link: str, port: str) -> None:
         pass
 
 
-def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
+def _shutdown(server, board, args, port: str, can_bus=None) -> None:
     try:
         server.stop()
     except OSError as exc:
@@ -176,9 +229,22 @@ def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
     finally:
         if can_bus is not None:
             can_bus.stop()
-        if link:
-            _remove_link(link, port)
-        board.close()
+        if args.link:
+            _remove_link(args.link, port)
+        try:
+            _save_eeprom(args, board)
+        finally:
+            board.close()
+
+
+def _models_label(board) -> str:
+    """What the axes present, for the banner."""
+    from sim_device.compat import NATIVE, config_models
+
+    names = config_models(board.eeprom(), board.n_axes)
+    if not any(names):
+        return ""
+    return ", models: " + ", ".join(f"{k + 1}={n or NATIVE}" for k, n in enumerate(names))
 
 
 class Emulate(Command):
@@ -212,6 +278,13 @@ class Emulate(Command):
                             "(0: free)")
         p.add_argument("--can-channel", default="can0", metavar="NAME",
                        help="the socketcand channel (bus name) clients open (default can0)")
+        p.add_argument("--model", metavar="NAME|ID=NAME,...",
+                       help="present a Dynamixel X-series model (xm430-w350, xl430-w250, "
+                            "xl330-m288, xl330-m077; native: hilbridge's own) on every axis, "
+                            "or per ID (docs/compat.md)")
+        p.add_argument("--eeprom", metavar="FILE",
+                       help="power on with the EEPROM saved in FILE (if it exists), save it "
+                            "there on exit")
 
     def run(self, args) -> int:
         if args.list_motors:
@@ -222,6 +295,7 @@ class Emulate(Command):
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
         board, label = _make_board(args)
+        label += _models_label(board)  # read before the serving thread owns the board
         try:
             can_bus = _start_can(args)
         except BaseException:
@@ -245,5 +319,5 @@ class Emulate(Command):
                 if not server.running:
                     break
         finally:
-            _shutdown(server, board, args.link, port, can_bus)
+            _shutdown(server, board, args, port, can_bus)
         return 0

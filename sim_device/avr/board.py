@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[2]
 LIB_PATH = Path(os.environ.get("HILBRIDGE_AVR_LIB", ROOT / "build" / "avr" / "libhbavr.so"))
 ELF_PATH = Path(os.environ.get("HILBRIDGE_AVR_ELF", ROOT / "build" / "avr" / "hilbridge-mega.elf"))
 AVR_MAX_AXES = 3
+AVR_EEPROM_SIZE = 1024  # harness.h HB_AVR_EEPROM_SIZE (hal.h HAL_EEPROM_SIZE)
 F_CPU_HZ = 16_000_000
 
 
@@ -67,7 +68,8 @@ BOARDS = {
 
 
 class _Config(ctypes.Structure):
-    _fields_ = [("n_axes", c_uint32), ("physics_dt_max_s", c_double), ("v_supply_V", c_double)]
+    _fields_ = [("n_axes", c_uint32), ("physics_dt_max_s", c_double), ("v_supply_V", c_double),
+                ("eeprom", c_void_p)]
 
 
 class _AxisStateC(ctypes.Structure):
@@ -140,6 +142,7 @@ def lib() -> ctypes.CDLL:
             "hb_avr_new": (c_void_p, [c_char_p, POINTER(_Config), POINTER(PlantParams),
                                       POINTER(c_char_p)]),
             "hb_avr_free": (None, [c_void_p]),
+            "hb_avr_eeprom": (c_uint32, [c_void_p, c_char_p, c_uint32]),
             "hb_avr_step_s": (c_double, [c_void_p]),
             "hb_avr_cycles": (c_uint64, [c_void_p]),
             "hb_avr_steps": (c_uint64, [c_void_p]),
@@ -186,13 +189,16 @@ class AvrBoard(LockstepBoard):
     def __init__(self, axes: int = 3, motor: str | Drive | Sequence[str | Drive] = "seed004",
                  physics_dt_s: float | None = None, elf: str | os.PathLike | None = None,
                  arm=None, arm_zero_rad: Sequence[float] | None = None,
-                 arm_update_steps: int | None = None) -> None:
+                 arm_update_steps: int | None = None,
+                 models: Sequence[str | None] | None = None, eeprom: bytes | None = None) -> None:
         self._ptr = None
         if not isinstance(axes, int) or not 1 <= axes <= AVR_MAX_AXES:
             raise ValueError(f"axes must be 1..{AVR_MAX_AXES}, got {axes!r}")
         v_supply_V, physics_dt_s = self._take_drives(axes, motor, arm, physics_dt_s)
         L = lib()
-        cfg = _Config(n_axes=axes, physics_dt_max_s=physics_dt_s, v_supply_V=v_supply_V)
+        ee = self._power_on_eeprom(models, eeprom, AVR_EEPROM_SIZE)
+        cfg = _Config(n_axes=axes, physics_dt_max_s=physics_dt_s, v_supply_V=v_supply_V,
+                      eeprom=ctypes.cast(ee, c_void_p) if ee is not None else None)
         params = self._plant_params(self.drives, arm is not None)
         err = c_char_p()
         path = str(elf if elf is not None else ELF_PATH).encode()
@@ -248,6 +254,11 @@ class AvrBoard(LockstepBoard):
     @property
     def baud(self) -> int:
         return lib().hb_avr_baud(self.ptr)
+
+    _eeprom_size = AVR_EEPROM_SIZE
+
+    def _eeprom_into(self, buf, cap: int) -> int:
+        return lib().hb_avr_eeprom(self.ptr, buf, cap)
 
     @property
     def rx_overruns(self) -> int:

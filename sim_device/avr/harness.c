@@ -23,6 +23,7 @@
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
 #include <simavr/sim_cycle_timers.h>
+#include <simavr/avr_eeprom.h>
 #include <simavr/sim_elf.h>
 #include <simavr/sim_irq.h>
 
@@ -619,6 +620,11 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
     b->fw.frequency = HB_AVR_F_CPU;
     avr->log = LOG_ERROR; /* simavr's notes on stdout would mix with the emulator's own output */
     avr_load_firmware(avr, &b->fw);
+    if (cfg->eeprom != NULL) {
+        avr_eeprom_desc_t ee = {.ee = (uint8_t *)cfg->eeprom, .offset = 0,
+                                .size = HB_AVR_EEPROM_SIZE};
+        avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &ee);
+    }
     paint_stack(b);
     avr->frequency = HB_AVR_F_CPU;
     avr->vcc = avr->avcc = avr->aref = 5000; /* mV */
@@ -672,6 +678,13 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
         return NULL;
     }
     return b;
+}
+
+uint32_t hb_avr_eeprom(hb_avr_t *b, uint8_t *out, uint32_t cap)
+{
+    uint32_t n = cap < HB_AVR_EEPROM_SIZE ? cap : HB_AVR_EEPROM_SIZE;
+    avr_eeprom_desc_t ee = {.ee = out, .offset = 0, .size = n};
+    return n != 0u && avr_ioctl(b->avr, AVR_IOCTL_EEPROM_GET, &ee) == 0 ? n : 0u;
 }
 
 double hb_avr_bench_bare_s(const char *elf_path, uint64_t cycles)

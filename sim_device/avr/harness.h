@@ -39,7 +39,12 @@ typedef struct {
     uint32_t n_axes;          /* axes with a plant attached, 1..3 (Uno ELF: 1..2) */
     double physics_dt_max_s;  /* plant step upper bound */
     double v_supply_V;
+    const uint8_t *eeprom;    /* HB_AVR_EEPROM_SIZE bytes the EEPROM holds at power-on; NULL:
+                               * the ELF's .eeprom section, else erased */
 } hb_avr_config_t;
+
+/* The firmware's EEPROM (hal.h HAL_EEPROM_SIZE; the chip has more, which it leaves erased). */
+#define HB_AVR_EEPROM_SIZE 1024u
 
 typedef struct {
     double theta_rad;
@@ -67,6 +72,8 @@ typedef struct {
 hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const plant_params_t *axes,
                      const char **err);
 void hb_avr_free(hb_avr_t *b);
+/* A copy of up to cap bytes of the EEPROM (at most HB_AVR_EEPROM_SIZE); returns how many. */
+uint32_t hb_avr_eeprom(hb_avr_t *b, uint8_t *out, uint32_t cap);
 
 /* Couple the axes through an arm (sim_device/csrc/arm.h, as the native board's
  * sim_board_attach_arm): axes' plants were made with the drives' rotor + gearbox inertia.

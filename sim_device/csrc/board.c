@@ -45,6 +45,10 @@ struct sim_board {
     uint32_t tx_pending;
     double tx_due_s;       /* completion time of the oldest pending byte */
     double tx_free_s;
+    /* Return Delay Time: the bytes from hal.tx_written = tx_hold_from on wait till tx_hold_s */
+    int tx_hold;
+    uint32_t tx_hold_from;
+    double tx_hold_s;
 };
 
 static double now_s(const sim_board_t *b)
@@ -57,16 +61,45 @@ static double byte_s(const sim_board_t *b)
     return BITS_PER_BYTE / (double)(b->hal.baud ? b->hal.baud : 1u);
 }
 
+/* A Return Delay Time the firmware asked for since the last call: the status waits from now. */
+static void take_reply_delay(sim_board_t *b)
+{
+    if (b->hal.reply_delay_us == 0u) {
+        return;
+    }
+    if (!b->tx_hold) {
+        b->tx_hold_from = b->hal.reply_delay_at;
+    }
+    b->tx_hold = 1;
+    b->tx_hold_s = now_s(b) + 1e-6 * b->hal.reply_delay_us;
+    b->hal.reply_delay_us = 0;
+}
+
+/* Queued bytes still held for the Return Delay Time. */
+static uint32_t tx_held(sim_board_t *b)
+{
+    if (b->tx_hold && now_s(b) >= b->tx_hold_s) {
+        b->tx_hold = 0;
+    }
+    if (!b->tx_hold) {
+        return 0;
+    }
+    uint32_t n = b->hal.tx_written - b->tx_hold_from;
+    return n < b->hal.tx_len ? n : b->hal.tx_len;
+}
+
 /* Bytes the firmware queued since the last call start their way on the wire (paced mode). */
 static void tx_account(sim_board_t *b)
 {
+    take_reply_delay(b);
     uint32_t fresh = b->hal.tx_written - b->tx_seen;
     b->tx_seen = b->hal.tx_written;
     if (!b->paced || fresh == 0) {
         return;
     }
     if (b->tx_pending == 0) {
-        b->tx_due_s = fmax(now_s(b), b->tx_free_s) + byte_s(b);
+        double start = fmax(now_s(b), b->tx_free_s);
+        b->tx_due_s = (b->tx_hold ? fmax(start, b->tx_hold_s) : start) + byte_s(b);
     }
     b->tx_pending += fresh;
     if (b->tx_pending > b->hal.tx_len) {
@@ -240,6 +273,9 @@ sim_board_t *sim_board_new(const sim_board_config_t *cfg, const plant_params_t *
     sim_hal_init(&b->hal);
     double dV = nearbyint(b->v_supply_V * 10.0);
     b->hal.input_voltage_dV = (uint16_t)(dV > 65535.0 ? 65535.0 : dV);
+    if (cfg->eeprom != NULL) {
+        memcpy(b->hal.eeprom, cfg->eeprom, sizeof b->hal.eeprom);
+    }
     sim_hal_select(&b->hal);
     fw_init(&b->fw, b->n_axes);
     tx_account(b);
@@ -336,7 +372,8 @@ void sim_board_rx(sim_board_t *b, const uint8_t *data, uint32_t len)
 
 uint32_t sim_board_tx(sim_board_t *b, uint8_t *out, uint32_t cap)
 {
-    uint32_t ready = b->hal.tx_len - b->tx_pending;
+    uint32_t held = tx_held(b);
+    uint32_t ready = b->hal.tx_len - (held > b->tx_pending ? held : b->tx_pending);
     return sim_hal_tx_take(&b->hal, out, ready < cap ? ready : cap);
 }
 
@@ -348,6 +385,18 @@ uint32_t sim_board_tx_dropped(const sim_board_t *b)
 uint32_t sim_board_baud(const sim_board_t *b)
 {
     return b->hal.baud;
+}
+
+uint32_t sim_board_eeprom_size(void)
+{
+    return HAL_EEPROM_SIZE;
+}
+
+uint32_t sim_board_eeprom(const sim_board_t *b, uint8_t *out, uint32_t cap)
+{
+    uint32_t n = cap < HAL_EEPROM_SIZE ? cap : HAL_EEPROM_SIZE;
+    memcpy(out, b->hal.eeprom, n);
+    return n;
 }
 
 int sim_board_can_rx(sim_board_t *b, uint32_t cob_id, const uint8_t *data, uint32_t len)

@@ -13,7 +13,9 @@
  * sim_board_rx is called, and the answer is readable at once; paced -- both directions move at the
  * link's baud rate (10 bits per byte, the rate the firmware set with hal_uart_set_baud, 1 Mbit/s at
  * power-on): received bytes are delivered one byte time apart and transmitted bytes become readable
- * when their last bit has left, both at step-boundary resolution.
+ * when their last bit has left, both at step-boundary resolution.  In both, a status the firmware
+ * holds for its Return Delay Time (hal_uart_reply_delay_us) becomes readable (paced: starts on the
+ * wire) that long after the instruction's last byte arrived.
  *
  * The realtime serve loop (paced to the wall clock, on a pty and a CAN socket) is serve.h.
  */
@@ -33,6 +35,8 @@ typedef struct {
     double physics_dt_max_s;   /* physics step upper bound (<= 50e-6 recommended) */
     double v_supply_V;         /* H-bridge supply, one per board */
     uint32_t paced_uart;       /* 0: unpaced, 1: paced at the link baud rate (see above) */
+    const uint8_t *eeprom;     /* sim_board_eeprom_size() bytes the EEPROM holds at power-on
+                                * (a saved image, a compatibility profile's record); NULL: erased */
 } sim_board_config_t;
 
 typedef struct {
@@ -77,6 +81,10 @@ uint32_t sim_board_tx(sim_board_t *b, uint8_t *out, uint32_t cap);
 uint32_t sim_board_tx_dropped(const sim_board_t *b);
 /* Link rate the firmware configured, bit/s. */
 uint32_t sim_board_baud(const sim_board_t *b);
+
+/* The EEPROM: its size (HAL_EEPROM_SIZE), and a copy of up to cap bytes of it; returns how many. */
+uint32_t sim_board_eeprom_size(void);
+uint32_t sim_board_eeprom(const sim_board_t *b, uint8_t *out, uint32_t cap);
 
 /* CAN (CANopen, node IDs 1..n_axes): a frame received at the current virtual time goes to
  * fw_can_rx at once; frames the firmware sends (hal_can_send) queue on the board until the caller
