@@ -5,6 +5,9 @@ PY := $(VENV)/bin/python
 NATIVE_SOURCES := $(wildcard firmware/core/*.[ch] firmware/core/*.def firmware/hal/*.h firmware/hal/sim/*.[ch] sim_device/csrc/*.[ch] host/csrc/*.[ch] motor_models/csrc/*.[ch])
 STAMP := $(VENV)/.hilbridge-installed
 BENCH_STAMP := $(VENV)/.hilbridge-bench-installed
+# dynamixel-sdk 3.8 in a venv of its own (tests/test_dynamixel_sdk38.py; .venv has 4.1)
+SDK38_VENV := build/sdk38-venv
+SDK38_STAMP := $(SDK38_VENV)/.installed
 # The versions the suite last passed on (make lock refreshes it); pyproject.toml keeps ranges.
 CONSTRAINTS := constraints.txt
 PIP_INSTALL := $(PY) -m pip install -q -c $(CONSTRAINTS)
@@ -18,7 +21,7 @@ NUMERIC_TESTS := $(sort $(wildcard tests/test_tun*.py tests/test_ik*.py tests/te
     tests/test_motor_models.py tests/test_trajectory.py tests/test_cli_arm.py))
 
 .PHONY: all install test test-numeric lock demo bench lint format clean firmware-avr firmware-size \
-    avr-sim arduino-sketch
+    avr-sim arduino-sketch sdk38-venv
 
 all: test
 
@@ -30,12 +33,19 @@ $(STAMP): pyproject.toml setup.py $(CONSTRAINTS) $(NATIVE_SOURCES)
 
 install: $(STAMP)
 
+$(SDK38_STAMP): tests/sdk38-requirements.txt
+	test -x $(SDK38_VENV)/bin/python || $(PYTHON) -m venv $(SDK38_VENV)
+	$(SDK38_VENV)/bin/python -m pip install -q -r tests/sdk38-requirements.txt
+	touch $@
+
+sdk38-venv: $(SDK38_STAMP)
+
 # the bench extra: roboticstoolbox-python, whose ik_LM bench_ik.py times beside host.arm.ik
 $(BENCH_STAMP): $(STAMP)
 	$(PIP_INSTALL) -e '.[dev,bench]'
 	touch $@
 
-test: $(STAMP)
+test: $(STAMP) $(SDK38_STAMP)
 	$(PY) -m pytest -q
 
 test-numeric: $(STAMP)
