@@ -226,6 +226,21 @@ PRESENT_INPUT_VOLTAGE = Item(
     area="RAM", access="R", default=0, min=0, max=65535,
     unit="0.1V", scale=0.1, si_unit="V",
 )
+LINK_RX_OVERRUNS = Item(
+    name="link_rx_overruns", address=148, size=2, signed=False,
+    area="RAM", access="R", default=0, min=0, max=65535,
+    unit="", scale=1.0, si_unit="",
+)
+LINK_CRC_ERRORS = Item(
+    name="link_crc_errors", address=150, size=2, signed=False,
+    area="RAM", access="R", default=0, min=0, max=65535,
+    unit="", scale=1.0, si_unit="",
+)
+LINK_DROPPED_BYTES = Item(
+    name="link_dropped_bytes", address=152, size=2, signed=False,
+    area="RAM", access="R", default=0, min=0, max=65535,
+    unit="", scale=1.0, si_unit="",
+)
 
 ITEMS = (
     MODEL_NUMBER,
@@ -271,6 +286,9 @@ ITEMS = (
     VELOCITY_TRAJECTORY,
     POSITION_TRAJECTORY,
     PRESENT_INPUT_VOLTAGE,
+    LINK_RX_OVERRUNS,
+    LINK_CRC_ERRORS,
+    LINK_DROPPED_BYTES,
 )
 BY_NAME = {item.name: item for item in ITEMS}
 BY_ADDRESS = {item.address: item for item in ITEMS}

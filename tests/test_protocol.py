@@ -336,7 +336,7 @@ ERROR_CASES = {
     "range: goal PWM beyond its item": (WRITE, struct.pack("<Hh", GOAL_PWM, 886), ERR_RANGE),
     "access: read-only item": (WRITE, struct.pack("<HH", MODEL_NUMBER, 1), ERR_ACCESS),
     "access: no item there": (WRITE, struct.pack("<HB", 12, 0), ERR_ACCESS),
-    "access: read beyond the table": (READ, struct.pack("<HH", 140, 10), ERR_ACCESS),
+    "access: read beyond the table": (READ, struct.pack("<HH", 148, 10), ERR_ACCESS),
 }
 
 

@@ -270,6 +270,16 @@ int16_t hal_avr_rx_take(void)
     return b;
 }
 
+uint16_t hal_uart_rx_overruns(void)
+{
+    uint16_t n;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        n = hb_rx_overruns;
+    }
+    return n;
+}
+
 void hal_uart_write(const uint8_t *data, uint16_t len)
 {
     for (uint16_t k = 0; k < len; k++) {

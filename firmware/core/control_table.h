@@ -43,7 +43,7 @@ enum {
 };
 
 /* addresses 0..146 (146 is Present Temperature on the X series; hilbridge has none, it reads 0) */
-#define CT_SIZE 147u
+#define CT_SIZE 154u
 #define CT_EEPROM_SIZE 64u  /* addresses 0..63 are the EEPROM area, 64.. RAM */
 
 /* Why the table refuses an access (the rules above): its own reasons, which each protocol face

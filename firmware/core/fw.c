@@ -63,6 +63,9 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
            (uint32_t)axis_trajectory_position(ax));
     ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE,
            hal_input_voltage_read_dV());
+    ct_put(t, CT_ADDR_LINK_RX_OVERRUNS, CT_LEN_LINK_RX_OVERRUNS, hal_uart_rx_overruns());
+    ct_put(t, CT_ADDR_LINK_CRC_ERRORS, CT_LEN_LINK_CRC_ERRORS, (uint16_t)fw->dxl.crc_errors);
+    ct_put(t, CT_ADDR_LINK_DROPPED_BYTES, CT_LEN_LINK_DROPPED_BYTES, (uint16_t)fw->dxl.dropped);
 #ifndef FW_NO_PROFILES
     if (xs_active(t))
         xs_present(t); /* into the profile's units */

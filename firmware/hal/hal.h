@@ -34,6 +34,9 @@ uint16_t hal_input_voltage_read_dV(void);
 /* Bytes out on the Dynamixel link; the board queues them (a UART TX buffer). */
 void hal_uart_write(const uint8_t *data, uint16_t len);
 
+/* Received bytes the board lost before hal_uart_read returned them (since power-on, mod 65536). */
+uint16_t hal_uart_rx_overruns(void);
+
 /* Reconfigure the link after a Baud Rate (8) write; called after the status packet is queued. */
 void hal_uart_set_baud(uint32_t baud);
 

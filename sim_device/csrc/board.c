@@ -361,6 +361,9 @@ void sim_board_rx(sim_board_t *b, const uint8_t *data, uint32_t len)
         sim_hal_select(NULL);
         return;
     }
+    if (len > RX_CAP - b->rx_len) {
+        b->hal.rx_overruns += len - (RX_CAP - b->rx_len); /* the queue is full: those are lost */
+    }
     for (uint32_t k = 0; k < len && b->rx_len < RX_CAP; k++) {
         if (b->rx_len == 0) {
             b->rx_due_s = fmax(now_s(b), b->rx_free_s) + byte_s(b);

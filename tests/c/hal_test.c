@@ -22,6 +22,7 @@ uint32_t hal_test_baud;
 uint32_t hal_test_baud_changes;
 uint16_t hal_test_baud_tx_len;
 uint32_t hal_test_reply_delay_us;
+uint16_t hal_test_rx_overruns;
 
 void hal_test_reset(void)
 {
@@ -39,6 +40,7 @@ void hal_test_reset(void)
     hal_test_baud_changes = 0;
     hal_test_baud_tx_len = 0;
     hal_test_reply_delay_us = 0;
+    hal_test_rx_overruns = 0;
 }
 
 void hal_test_tx_clear(void)
@@ -106,6 +108,11 @@ void hal_uart_set_baud(uint32_t baud)
     hal_test_baud = baud;
     hal_test_baud_changes++;
     hal_test_baud_tx_len = hal_test_tx_len;
+}
+
+uint16_t hal_uart_rx_overruns(void)
+{
+    return hal_test_rx_overruns;
 }
 
 void hal_uart_reply_delay_us(uint32_t us)

@@ -39,6 +39,7 @@ extern uint32_t hal_test_baud;                       /* last hal_uart_set_baud, 
 extern uint32_t hal_test_baud_changes;
 extern uint16_t hal_test_baud_tx_len;                /* hal_test_tx_len at the last baud set */
 extern uint32_t hal_test_reply_delay_us;             /* the last hal_uart_reply_delay_us */
+extern uint16_t hal_test_rx_overruns;                /* what hal_uart_rx_overruns reports */
 
 /* Blank board: no TX, erased EEPROM, zero current, 24.0 V supply, no baud set. */
 void hal_test_reset(void);

@@ -70,8 +70,8 @@ TEST(ct_read_rules)
 {
     fresh();
     CHECK_EQ_INT(ct_read_check(0, CT_SIZE), CT_OK);       /* the whole table */
-    CHECK_EQ_INT(ct_read_check(146, 1), CT_OK);
-    CHECK_EQ_INT(ct_read_check(146, 2), CT_ERR_ACCESS);         /* beyond the table */
+    CHECK_EQ_INT(ct_read_check(CT_SIZE - 1, 1), CT_OK);
+    CHECK_EQ_INT(ct_read_check(CT_SIZE - 1, 2), CT_ERR_ACCESS); /* beyond the table */
     CHECK_EQ_INT(ct_read_check(500, 1), CT_ERR_ACCESS);
     CHECK_EQ_INT(ct_read_check(10, 0), CT_ERR_DATA_LENGTH);
     CHECK_EQ_INT(t.image[2] | t.image[3] | t.image[10] | t.image[66], 0); /* unused addresses */
@@ -85,7 +85,7 @@ TEST(ct_write_access_errors)
     CHECK_EQ_INT(write_u(CT_ADDR_REGISTERED_INSTRUCTION, 1, 1), CT_ERR_ACCESS);
     CHECK_EQ_INT(write_u(10, 1, 0), CT_ERR_ACCESS);                           /* no item */
     CHECK_EQ_INT(write_u(146, 1, 0), CT_ERR_ACCESS);
-    CHECK_EQ_INT(write_u(145, 4, 0), CT_ERR_ACCESS);                          /* beyond */
+    CHECK_EQ_INT(write_u(CT_SIZE - 2, 4, 0), CT_ERR_ACCESS);                  /* beyond */
     CHECK_EQ_INT(write_u(CT_ADDR_TORQUE_ENABLE, 4, 0), CT_ERR_ACCESS);        /* spans gap 66 */
     CHECK_EQ_INT(write_u(CT_ADDR_TORQUE_ENABLE, 1, 1), CT_OK);
     CHECK_EQ_INT(write_u(CT_ADDR_ID, 1, 5), CT_ERR_ACCESS);                   /* EEPROM locked */

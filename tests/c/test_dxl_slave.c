@@ -203,7 +203,7 @@ TEST(dxl_range_limit_access_errors)
     CHECK_EQ_INT(write_item(1, CT_ADDR_GOAL_PWM, 301, 2), DXL_ERR_DATA_LIMIT);
     CHECK_EQ_INT(write_item(1, CT_ADDR_PRESENT_POSITION, 0, 4), DXL_ERR_ACCESS);
     CHECK_EQ_INT(write_item(1, 12, 0, 1), DXL_ERR_ACCESS); /* no item at 12 */
-    uint8_t r[4] = {140, 0, 10, 0};                        /* READ 140..149: beyond the table */
+    uint8_t r[4] = {CT_SIZE - 6, 0, 10, 0};                /* READ 10 bytes: beyond the table */
     send(1, DXL_INST_READ, r, 4);
     CHECK_EQ_INT(replies(), 1);
     CHECK_EQ_INT(st[0].error, DXL_ERR_ACCESS);
@@ -243,6 +243,24 @@ TEST(dxl_crc_error_status_and_resync)
     send(3, DXL_INST_PING, NULL, 0);
     CHECK_EQ_INT(replies(), 1);
     check_ping_reply(&st[0], 3);
+}
+
+TEST(dxl_link_counters_read_back_over_the_wire)
+{
+    boot(2);
+    uint8_t pkt[32];
+    uint16_t n = dxlp_build(pkt, 1, DXL_INST_PING, NULL, 0);
+    pkt[n - 1] ^= 0x40;
+    send_raw(pkt, n); /* one CRC error (answered) */
+    CHECK_EQ_INT(replies(), 1);
+    static const uint8_t noise[] = {0x00, 0x12, 0x34};
+    send_raw(noise, sizeof noise); /* three bytes that start no header */
+    hal_test_rx_overruns = 5;      /* and the board lost five */
+    tick_ms(1);                    /* the table's present values are the last tick's */
+    CHECK_EQ_INT(read_item(2, CT_ADDR_LINK_CRC_ERRORS, 2), 1);
+    CHECK_EQ_INT(read_item(2, CT_ADDR_LINK_DROPPED_BYTES, 2), (long long)fw.dxl.dropped);
+    CHECK(fw.dxl.dropped >= sizeof noise);
+    CHECK_EQ_INT(read_item(1, CT_ADDR_LINK_RX_OVERRUNS, 2), 5);
 }
 
 TEST(dxl_resync_after_garbage)
@@ -388,7 +406,7 @@ TEST(dxl_sync_read_answers_in_listed_order)
         CHECK_EQ_INT(dxlp_le(st[i].params, 4), 100u * order[i]);
     }
     /* an invalid range: every listed axis answers the error, without data */
-    uint8_t bad[] = {140, 0, 10, 0, 2, 1};
+    uint8_t bad[] = {CT_SIZE - 6, 0, 10, 0, 2, 1};
     send(DXL_ID_BROADCAST, DXL_INST_SYNC_READ, bad, sizeof bad);
     CHECK_EQ_INT(replies(), 2);
     CHECK_EQ_INT(st[0].id, 2);

@@ -89,6 +89,11 @@ void hal_uart_write(const uint8_t *data, uint16_t len)
     }
 }
 
+uint16_t hal_uart_rx_overruns(void)
+{
+    return (uint16_t)current(__func__)->rx_overruns;
+}
+
 void hal_uart_set_baud(uint32_t baud)
 {
     current(__func__)->baud = baud;

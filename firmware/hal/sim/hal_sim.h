@@ -39,6 +39,7 @@ typedef struct {
     uint32_t tx_dropped;                  /* bytes lost because the queue was full */
     /* Return Delay Time asked for (hal_uart_reply_delay_us) and not yet taken by the board: the
      * bytes from tx_written = reply_delay_at on wait reply_delay_us */
+    uint32_t rx_overruns; /* received bytes the board's receive queue had no room for */
     uint32_t reply_delay_us;
     uint32_t reply_delay_at;
     uint8_t eeprom[HAL_EEPROM_SIZE];
