@@ -8,12 +8,18 @@ The server keeps its own descriptor of the pty's slave side open for its whole l
 never sees EIO/HUP when a client closes the port, and a client may open and close the port as often
 as it likes. The slave is put in raw mode (no echo, no line discipline): a client that opens it
 without configuring the terminal (socat, cat) still sees the bytes unchanged.
+
+Baud rate like a bus: the loop reads the speed the client set on the pty (Linux keeps it, any
+rate, and the master sees it: csrc/pty_io.h pty_client_baud) and hears the client only when it is
+the board's link rate (Baud Rate (8)); bytes at another rate are dropped as a UART's noise would
+be, so a baud scan finds the board at one rate. The pty starts at the board's rate.
 """
 
 from __future__ import annotations
 
 import ctypes
 import os
+import termios
 import threading
 import tty
 from typing import TYPE_CHECKING
@@ -23,6 +29,16 @@ from sim_device.native import lib
 
 if TYPE_CHECKING:
     from sim_device.can_bus import CanBus
+
+
+def _set_speed(fd: int, baud: int) -> None:
+    """The pty's speed at the board's baud rate: a client that opens it without setting one (socat,
+    cat) is heard. Rates termios has no constant for (4.5 Mbit/s) are left as they are."""
+    if (speed := getattr(termios, f"B{baud}", None)) is None:
+        return
+    attrs = termios.tcgetattr(fd)
+    attrs[4] = attrs[5] = speed
+    termios.tcsetattr(fd, termios.TCSANOW, attrs)
 
 
 class PtyServer:
@@ -43,6 +59,7 @@ class PtyServer:
             raise RuntimeError("the server is already running")
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
+        _set_speed(self._slave, self.board.baud)
         self.port = os.ttyname(self._slave)
         self._stop.value = 0
         self._thread = threading.Thread(target=self._serve, name=f"pty-server {self.port}",

@@ -130,3 +130,38 @@ def test_eeprom_file_keeps_id_and_profile_across_runs(tmp_path):
         assert st.id == 9 and st.params[:2] == struct.pack("<H", 1060)  # XL430-W250
     finally:
         emu.stop()
+
+
+DXL_RATES = (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000)
+BROADCAST = 0xFE
+
+
+def _scan(port: str) -> list[int]:
+    """The rates at which a broadcast PING gets an answer, as a client's baud scan finds them."""
+    import serial
+
+    from host.dynamixel.protocol import StatusParser
+
+    found = []
+    for rate in DXL_RATES:
+        with serial.Serial(port, rate, timeout=0.05) as s:
+            s.reset_input_buffer()
+            s.write(packet(BROADCAST, PING))
+            parser = StatusParser()
+            for _ in range(4):
+                parser.feed(s.read(64))
+            if parser.next() is not None:
+                found.append(rate)
+    return found
+
+
+def test_baud_scan_finds_the_board_at_its_baud_rate_only():
+    """The emulator hears a client only at the speed its Baud Rate item says (the client's
+    termios speed on the pty): the X series' factory 57 600, then 1 Mbit/s once written."""
+    emu = start_emulator("--axes", "1", "--model", "xm430-w350")
+    try:
+        assert _scan(emu.port) == [57600]
+        assert _transact(emu.port, packet(1, WRITE, struct.pack("<HB", 8, 3))).code == 0
+        assert _scan(emu.port) == [1_000_000]
+    finally:
+        emu.stop()

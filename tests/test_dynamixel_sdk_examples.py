@@ -147,16 +147,42 @@ def test_ping_and_reboot(name, xm430, tmp_path):
         assert b"reboot Succeeded" in out
 
 
-@pytest.mark.parametrize("name", ["read_write.py", "sync_read_write.py", "indirect_address.py",
-                                  "fast_sync_read.py"])
+def set_baud(port: str, from_bps: int, code: int) -> None:
+    """Baud Rate (8) of the servos, written at the rate they answer at, as a user sets up the bus
+    an example expects (the fast read examples open it at 1 Mbit/s, the X series' factory rate is
+    57 600): the emulator hears a client only at its Baud Rate's speed."""
+    import dynamixel_sdk as dxl
+
+    handler = dxl.PortHandler(port)
+    assert handler.openPort() and handler.setBaudRate(from_bps)
+    assert dxl.PacketHandler(2.0).write1ByteTxRx(handler, 1, 8, code) == (dxl.COMM_SUCCESS, 0)
+    handler.closePort()
+
+
+@pytest.fixture
+def at_1mbps(xm430, sdk_latency):
+    set_baud(xm430.port, 57_600, 3)  # code 3: 1 Mbit/s, the whole link
+    yield
+    set_baud(xm430.port, 1_000_000, 1)
+
+
+@pytest.mark.parametrize("name", ["read_write.py", "sync_read_write.py", "indirect_address.py"])
 def test_moves_reach_their_goals(name, xm430, tmp_path):
     out = run_example(name, [xm430.port], tmp_path)
     check_clean(out)
     check_goals_reached(out)
 
 
+def test_fast_sync_read(xm430, at_1mbps, tmp_path):
+    out = run_example("fast_sync_read.py", [xm430.port], tmp_path)
+    check_clean(out)
+    check_goals_reached(out)
+
+
 @pytest.mark.parametrize("name", ["bulk_read_write.py", "fast_bulk_read.py"])
-def test_bulk_reads(name, xm430, tmp_path):
+def test_bulk_reads(name, xm430, tmp_path, request):
+    if name == "fast_bulk_read.py":
+        request.getfixturevalue("at_1mbps")
     out = run_example(name, [xm430.port], tmp_path)
     check_clean(out)
     assert re.search(rb"\[ID:001\] Present Position\s*: *\d+\s+\[ID:002\] LED Value: *[01]", out)

@@ -922,7 +922,7 @@ int hb_avr_serve(hb_avr_t *b, int fd, const volatile int32_t *stop)
             if (hb_avr_run(b, n < chunk ? n : chunk) != 0)
                 return -EFAULT; /* the CPU crashed */
         }
-        pty_drain(fd, uart_in, b, &err);
+        pty_drain(fd, pty_rx_at(fd, hb_avr_baud(b), uart_in), b, &err);
         if (err == 0)
             err = pty_flush(fd, &out, uart_out, b);
         if (err == 0 && b->steps >= target) {

@@ -2,10 +2,31 @@
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include "pty_io.h"
 
+#include <asm/termbits.h> /* struct termios2, TCGETS2 (not with <termios.h>) */
 #include <errno.h>
 #include <fcntl.h>
+#include <sys/ioctl.h>
 #include <time.h>
 #include <unistd.h>
+
+uint32_t pty_client_baud(int fd)
+{
+    struct termios2 t;
+    return ioctl(fd, TCGETS2, &t) == 0 ? (uint32_t)t.c_ospeed : 0u;
+}
+
+static void discard(void *board, const uint8_t *data, uint32_t len)
+{
+    (void)board;
+    (void)data;
+    (void)len;
+}
+
+pty_rx_fn pty_rx_at(int fd, uint32_t board_baud, pty_rx_fn rx)
+{
+    uint32_t client = pty_client_baud(fd);
+    return client == 0u || client == board_baud ? rx : discard;
+}
 
 int pty_set_nonblock(int fd)
 {

@@ -17,6 +17,14 @@ typedef struct {
     uint32_t off, len; /* bytes taken from the board, not yet accepted by the fd */
 } pty_out_t;
 
+/* The speed the client set on the pty (bit/s), or 0 if fd is no terminal.  Linux keeps any rate
+ * a client sets, standard or not (termios2: pyserial's 4.5 Mbit/s too), and a master's terminal
+ * ioctls act on its slave, so the loops see what the client chose. */
+uint32_t pty_client_baud(int fd);
+/* rx if the client's speed on fd is the board's baud (or unknown), else a tap that discards: a
+ * UART hears bytes sent at another rate as noise, so a baud scan finds the board at one rate. */
+pty_rx_fn pty_rx_at(int fd, uint32_t board_baud, pty_rx_fn rx);
+
 /* Set fd non-blocking: 0, or -errno. */
 int pty_set_nonblock(int fd);
 /* Everything fd holds, into rx (a read that returns less than asked for ends it: the loops poll

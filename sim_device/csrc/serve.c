@@ -129,7 +129,7 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
         }
         int hup = 0;
         if (revents & POLLIN) {
-            hup = pty_drain(uart_fd, uart_in, b, &err);
+            hup = pty_drain(uart_fd, pty_rx_at(uart_fd, sim_board_baud(b), uart_in), b, &err);
         }
         hup |= (revents & (POLLHUP | POLLERR)) != 0;
         if (can_revents & (POLLIN | POLLHUP | POLLERR)) {
