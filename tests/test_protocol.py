@@ -365,13 +365,25 @@ def test_crc_error(link):
     link.silence()
 
 
+def _silent_until_tripped(link, gaps_s=(0.2, 0.4, 0.8, 1.6)) -> int:
+    """Bus Watchdog after silences of growing length: each read is a packet that restarts the
+    watchdog, and the avr tier's simulated clock runs below wall time on a loaded machine, so one
+    fixed wall-clock silence may be less than the 40 ms the board counts."""
+    value = 0
+    for gap_s in gaps_s:
+        time.sleep(gap_s)
+        value = link.read(1, BUS_WATCHDOG, 1, signed=True)
+        if value == -1:
+            break
+    return value
+
+
 def test_bus_watchdog_trips_and_is_cleared(link):
     assert link.write(1, OPERATING_MODE, MODE_VELOCITY, 1) == 0
     assert link.write(1, TORQUE_ENABLE, 1, 1) == 0
     assert link.write(1, GOAL_VELOCITY, 200, 4) == 0
     assert link.write(1, BUS_WATCHDOG, 2, 1) == 0  # 40 ms
-    time.sleep(0.2)
-    assert link.read(1, BUS_WATCHDOG, 1, signed=True) == -1
+    assert _silent_until_tripped(link) == -1
     assert link.read(1, GOAL_VELOCITY, 4) == 0  # stopped
     assert link.write(1, GOAL_VELOCITY, 200, 4) == ERR_RANGE
     assert link.write(1, BUS_WATCHDOG, 0, 1) == 0
