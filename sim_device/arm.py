@@ -203,8 +203,8 @@ class ArmPlant:
         return lib.sim_arm_plant_time_s(self._ptr)
 
     def attach_hand(self, hand: VirtualHand) -> None:
-        """The virtual hand takes hold of the end effector where it is now and moves it from now
-        on (csrc/arm.h); hand_log() reads what it did."""
+        """The virtual hand is attached: it takes hold of the end effector hand.start_s later and
+        moves it along its script (csrc/arm.h); hand_log() reads what it did."""
         recorder = HandRecorder(hand, self.step_s, self.update_steps)
         if lib.sim_arm_plant_attach_hand(self._ptr, ctypes.byref(recorder.params),
                                          recorder.pointer, recorder.capacity) != 0:

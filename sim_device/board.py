@@ -349,9 +349,10 @@ class Board(LockstepBoard):
     _hand = None
 
     def attach_hand(self, hand) -> None:
-        """The virtual hand (a sim_device.hand.VirtualHand) takes hold of the arm's end effector
-        where it is now and moves it along its script, in step with the plant, also while the
-        board is served in realtime; hand_log() reads what it did. Only with an arm."""
+        """The virtual hand (a sim_device.hand.VirtualHand) is attached: it takes hold of the
+        arm's end effector hand.start_s later, where it is then, and moves it along its script,
+        in step with the plant, also while the board is served in realtime; hand_log() reads
+        what it did. Only with an arm."""
         from sim_device import arm as carm  # noqa: F401  (binds the hand's C functions)
         from sim_device.hand import HandRecorder
 

@@ -1,13 +1,14 @@
 """The virtual hand: a person's hand holding the arm's end effector, scripted (csrc/arm.h).
 
     hand = load_hand("seed000")                # a built-in (sim_device/hands/) or a TOML file
-    board.attach_hand(hand)                    # takes hold where the end effector is now
+    board.attach_hand(hand)                    # takes hold start_s later, where the arm is then
     board.step(40.0)
     log = board.hand_log()                     # HandLog: t, target, end effector, force
 
-The hand is a spring-damper from the end effector towards the hand's own target, which rests at
-the grasp point for `start_s`, then moves through the points, each along a minimum-jerk profile
-(Flash & Hogan 1985) of `move_s` and a rest of `rest_s`:
+The hand reaches for the arm and takes hold `start_s` after it is attached (until then it
+exerts nothing), where the end effector is then; from there a spring-damper pulls the end
+effector towards the hand's own target, which moves through the points, each along a
+minimum-jerk profile (Flash & Hogan 1985) of `move_s` and a rest of `rest_s`:
 
     F = stiffness (x_hand - x_ee) + damping (xdot_hand - xdot_ee)      on the arm; -F on the hand
 
@@ -16,7 +17,7 @@ A hand file (TOML):
     [hand]
     stiffness_n_m = 500.0        # k_h, N/m
     damping_n_s_m = 60.0         # b_h, N s/m
-    start_s = 1.0                # held at the grasp point first
+    start_s = 1.0                # when it takes hold (after it is attached)
     move_s = 4.0                 # defaults of every point
     rest_s = 2.0
     source = "..."               # optional, free text
@@ -98,7 +99,7 @@ class VirtualHand:
 
     @property
     def duration_s(self) -> float:
-        """From taking hold to the end of the last rest."""
+        """From being attached to the end of the last rest."""
         return self.start_s + float(sum(self.move_s) + sum(self.rest_s))
 
     def arrival_s(self) -> np.ndarray:
@@ -118,8 +119,9 @@ class VirtualHand:
 
 @dataclass(frozen=True)
 class HandLog:
-    """What the hand logged at each evaluation of the arm terms: hand time t (K,), its target,
-    the end effector and the force on the arm (K, 3 each)."""
+    """What the hand logged at each evaluation of the arm terms from the moment it took hold:
+    hand time t (K,; since it was attached), its target, the end effector and the force on the
+    arm (K, 3 each)."""
 
     t_s: np.ndarray
     target_m: np.ndarray

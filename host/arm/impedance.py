@@ -187,6 +187,7 @@ class _Params(ctypes.Structure):
         ("observer_gain_1_s", c_double),
         ("singular_w0", c_double),
         ("singular_torque_Nm", c_double),
+        ("singular_damping_Nm_s", c_double),
     ]
 
 
@@ -353,8 +354,9 @@ class ImpedanceController:
     gravity (G(q) at the measured joints, default on), friction_share (0..1 of each motor's
     Coulomb friction fed forward while it turns), integral_force_n (the bound of |i Int(e)| per
     axis); the hand-guiding terms of teach mode (host/arm/teach.py): assist (alpha of the
-    momentum observer, 0 off) with observer_gain_1_s, singular_w0 and singular_torque_nm (the
-    manipulability barrier, 0 off). host/csrc/impedance.h has the equations."""
+    momentum observer, 0 off) with observer_gain_1_s, singular_w0, singular_torque_nm and
+    singular_damping_nm_s (the manipulability barrier, 0 off). host/csrc/impedance.h has the
+    equations."""
 
     chain: SerialChain
     drives: Sequence[JointDrive]
@@ -367,6 +369,7 @@ class ImpedanceController:
     observer_gain_1_s: float = DEFAULT_OBSERVER_GAIN_1_S
     singular_w0: float = 0.0
     singular_torque_nm: float = 0.0
+    singular_damping_nm_s: float = 0.0
     _ptr: int | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
@@ -410,7 +413,8 @@ class ImpedanceController:
                     friction_share=self.friction_share,
                     friction_speed_rad_s=self.friction_speed_rad_s, assist=self.assist,
                     observer_gain_1_s=self.observer_gain_1_s, singular_w0=self.singular_w0,
-                    singular_torque_Nm=self.singular_torque_nm)
+                    singular_torque_Nm=self.singular_torque_nm,
+                    singular_damping_Nm_s=self.singular_damping_nm_s)
         for k, d in enumerate(self.drives):
             p.ratio[k], p.efficiency[k], p.kt_Nm_A[k] = d.ratio, d.efficiency, d.kt_nm_a
             p.tau_c_Nm[k], p.j_motor_kg_m2[k] = d.tau_c_nm, d.j_motor_kg_m2

@@ -58,6 +58,12 @@ COMMANDS: dict[str, CommandInfo] = {
     "emulate": CommandInfo("host.cli.emulate", "Emulate", "serve the virtual board on a pty"),
     "eds": CommandInfo("host.cli.eds", "Eds",
                        "write the axis' CANopen EDS (CiA 306) to stdout or a file"),
+    "impedance": CommandInfo("host.cli.impedance", "Impedance",
+                             "move the end effector under impedance control (Current mode)"),
+    "teach": CommandInfo("host.cli.teach", "Teach",
+                         "teach by hand: record points where the arm rests, play them back"),
+    "study": CommandInfo("host.cli.study", "Study",
+                         "run a study (teach, ...) and print or plot its figures"),
 }
 
 

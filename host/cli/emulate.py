@@ -7,6 +7,10 @@ Prints `serial: <path>` as its first stdout line, makes --link a symlink to it, 
 firmware (Dynamixel Protocol 2.0, IDs 1..N) in real time until SIGINT or SIGTERM; then it removes
 the link and exits 0.
 
+With --robot and --hand NAME|FILE a virtual hand (sim_device/hand.py; built-in: seed000, seed 000's
+teach scenario) takes hold of the arm's end effector its start_s after the emulator starts and
+moves it through its points, in step with the plant: run `hilbridge teach record` against it.
+
 With --can [HOST:]PORT the same firmware is also a CANopen CiA 402 bus (node IDs 1..N) served as a
 socketcand server on loopback HOST (default 127.0.0.1; PORT 0 picks a free one), announced as the
 second line `can: socketcand HOST:PORT channel NAME`; python-can's `socketcand` interface connects
@@ -116,7 +120,29 @@ def _axes_board(args):
 def _make_board(args):
     if args.tier == "avr":
         _check_avr(args)
-    return _robot_board(args) if args.robot else _axes_board(args)
+    if args.hand is not None and (not args.robot or args.tier != "native"):
+        raise UsageError("--hand needs --robot with an arm on the native tier")
+    board, label = _robot_board(args) if args.robot else _axes_board(args)
+    if args.hand is not None:
+        try:
+            label += _attach_hand(board, args.hand)
+        except BaseException:
+            board.close()
+            raise
+    return board, label
+
+
+def _attach_hand(board, name: str) -> str:
+    """The virtual hand of --hand on the board; what to say of it."""
+    from sim_device.hand import HandError, load_hand
+
+    try:
+        hand = load_hand(name)
+        board.attach_hand(hand)
+    except (HandError, ValueError) as exc:
+        raise HilbridgeError(f"--hand {name}: {exc}") from None
+    return (f"; hand {hand.name}: takes hold at {hand.start_s:g} s, {len(hand.points_m)} "
+            f"points, done at {hand.duration_s:g} s")
 
 
 def _can_address(text: str) -> tuple[str, int]:
@@ -196,6 +222,9 @@ class Emulate(Command):
                             "drives (IDs 1..N), coupled through its arm's dynamics when it has DH "
                             "rows (built-ins: seed3dof, faraman-ac2, faraman-at2, "
                             "hilbridge-3axis)")
+        p.add_argument("--hand", metavar="NAME|FILE",
+                       help="with --robot: a virtual hand moves the arm's end effector (built-in: "
+                            "seed000)")
         p.add_argument("--list-motors", action="store_true",
                        help="list the drive presets and exit")
         p.add_argument("--link", help="also make this path a symlink to the pty")

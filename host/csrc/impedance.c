@@ -30,7 +30,8 @@ int hb_imp_init(hb_imp_t *c, const hb_imp_params_t *p)
           finite_nonneg(p->friction_share) && p->friction_share <= 1.0 &&
           p->friction_speed_rad_s > 0.0 && finite_nonneg(p->assist) &&
           (p->assist == 0.0 || (p->observer_gain_1_s > 0.0 && isfinite(p->observer_gain_1_s))) &&
-          finite_nonneg(p->singular_w0) && finite_nonneg(p->singular_torque_Nm))) {
+          finite_nonneg(p->singular_w0) && finite_nonneg(p->singular_torque_Nm) &&
+          finite_nonneg(p->singular_damping_Nm_s))) {
         return -1;
     }
     c->p = *p;
@@ -117,8 +118,10 @@ static double manipulability_at(const hb_imp_t *c, const double *q)
     return manipulability(c->n, Jv);
 }
 
-/* tau_s = K_s (1 - w / w0) grad_q(w) / w0 below w0 (impedance.h), 0 above. */
-static void singularity_barrier(const hb_imp_t *c, const double *q, double *tau_s)
+/* tau_s = (1 - w / w0) (K_s grad_q(w) / w0 - D_s (g . q') g), g = grad_q(w) / |grad_q(w)|,
+ * below w0 (impedance.h), 0 above. */
+static void singularity_barrier(const hb_imp_t *c, const double *q, const double *qd,
+                                double *tau_s)
 {
     const hb_imp_params_t *p = &c->p;
     const double h = 1e-6;
@@ -129,14 +132,21 @@ static void singularity_barrier(const hb_imp_t *c, const double *q, double *tau_
     }
     double qq[N_MAX];
     memcpy(qq, q, c->n * sizeof *qq);
-    double f = p->singular_torque_Nm * (1.0 - c->manipulability / p->singular_w0) / p->singular_w0;
+    double grad[N_MAX], norm2 = 0.0, along = 0.0;
     for (uint32_t j = 0; j < c->n; j++) {
         qq[j] = q[j] + h;
         double wp = manipulability_at(c, qq);
         qq[j] = q[j] - h;
         double wm = manipulability_at(c, qq);
         qq[j] = q[j];
-        tau_s[j] = f * (wp - wm) / (2.0 * h);
+        grad[j] = (wp - wm) / (2.0 * h);
+        norm2 += grad[j] * grad[j];
+        along += grad[j] * qd[j];
+    }
+    double depth = 1.0 - c->manipulability / p->singular_w0;
+    double damp = norm2 > 0.0 ? p->singular_damping_Nm_s * along / norm2 : 0.0;
+    for (uint32_t j = 0; j < c->n; j++) {
+        tau_s[j] = depth * (p->singular_torque_Nm / p->singular_w0 - damp) * grad[j];
     }
 }
 
@@ -228,7 +238,7 @@ void hb_imp_step(hb_imp_t *c, double t_s, const double *q, const double *qd, con
     if (p->assist > 0.0) {
         observe(c, &kin, qd, g, dt);
     }
-    singularity_barrier(c, q, c->tau_singular_Nm);
+    singularity_barrier(c, q, qd, c->tau_singular_Nm);
     for (uint32_t j = 0; j < n; j++) {
         tau_dyn[j] = (p->gravity ? g[j] : 0.0) + p->assist * c->r[j] + c->tau_singular_Nm[j];
     }

@@ -30,11 +30,15 @@
  *    At rest under stiction r is 0 (friction balances the hand): breaking away takes what it
  *    takes without the assist.
  *  - singularity barrier: with w = sqrt(det(J J^T)) (manipulability, 0 at a singularity) below
- *    w0, the torque up its gradient of the potential V = K_s (1 - w / w0)^2 / 2,
- *        tau_s = K_s (1 - w / w0) grad_q(w) / w0      (grad by central differences, 1e-6 rad)
- *    keeps a hand from pulling the arm through the stretched (or folded, or over-the-axis)
- *    configuration, where the elbow flips branch and the apparent mass along the singular
- *    direction grows without bound (seed 000: forces "up to 80 N" at P4, P5).
+ *    w0, the torque up its gradient of the potential V = K_s (1 - w / w0)^2 / 2, and a damping
+ *    of the joints' motion along that gradient (g its unit vector), both faded in with depth:
+ *        tau_s = (1 - w / w0) (K_s grad_q(w) / w0 - D_s (g . q') g)
+ *    (grad by central differences, 1e-6 rad).  It keeps a hand from pulling the arm through the
+ *    stretched (or folded, or over-the-axis) configuration, where the elbow flips branch and the
+ *    apparent mass along the singular direction grows without bound (seed 000: forces "up to
+ *    80 N" at P4, P5); the damping keeps
+ *    an arm that starts at the singularity (the emulator's power-on pose, stretched out) from
+ *    being flung out of it.
  *
  *
  * Integral: I[k] = I[k-1] + e[k] (t[k] - t[k-1]) (backward Euler, as the firmware's loops), not
@@ -65,6 +69,7 @@ typedef struct {
     double observer_gain_1_s;             /* K_O > 0 */
     double singular_w0;                   /* w0 (m^3 for a 3-joint arm; 0: no barrier) */
     double singular_torque_Nm;            /* K_s >= 0 */
+    double singular_damping_Nm_s;         /* D_s >= 0 */
 } hb_imp_params_t;
 
 typedef struct {

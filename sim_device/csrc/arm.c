@@ -76,9 +76,17 @@ void arm_hand_target(const arm_hand_t *h, double t_s, double x[3], double v[3])
 static void hand_update(arm_plant_t *ap, const arm_kin_t *k, const double *qd)
 {
     arm_hand_t *h = &ap->hand;
+    double t = (double)(ap->steps - h->start_step) * ap->h_s;
+    if (!h->holding) {
+        if (t < h->p.start_s) {
+            memset(ap->f_ext, 0, sizeof ap->f_ext); /* not holding the arm yet */
+            return;
+        }
+        memcpy(h->grasp_m, k->p_e, sizeof h->grasp_m);
+        h->holding = 1;
+    }
     double Jv[3][N_MAX];
     arm_jacobian_position(&ap->m, k, Jv);
-    double t = (double)(ap->steps - h->start_step) * ap->h_s;
     arm_hand_target(h, t, h->target_m, h->target_m_s);
     for (int r = 0; r < 3; r++) {
         double v = 0.0;
@@ -238,11 +246,6 @@ int arm_plant_attach_hand(arm_plant_t *ap, const plant_t *axes, const arm_hand_p
     h->start_step = ap->steps;
     h->log = log;
     h->log_cap = log ? log_cap : 0;
-    double q[N_MAX], qd[N_MAX];
-    joints_of(ap, axes, q, qd);
-    arm_kin_t k;
-    arm_kinematics(&ap->m, q, &k);
-    memcpy(h->grasp_m, k.p_e, sizeof h->grasp_m);
     h->active = 1;
     ap->have_load = 0;
     evaluate(ap, axes);

@@ -46,17 +46,20 @@ typedef struct {
 
 /* ---- the virtual hand: a person's hand holding the end effector ----
  *
- * A spring-damper from the end effector towards the hand's own target x_h(t), which rests at the
- * grasp point (the end effector where the hand took hold) for start_s, then moves to point 1 in
- * move_s[0] along a minimum-jerk profile (the shape of human point-to-point hand motion, Flash &
- * Hogan 1985: s = 10 tm^3 - 15 tm^4 + 6 tm^5, the quintic of host/arm/trajectory.py), rests there
+ * The hand takes hold of the end effector start_s after it is attached (until then it exerts
+ * nothing: the operator reaches for the arm), where the end effector is then (the grasp point).
+ * From then on a spring-damper pulls the end effector towards the hand's own target x_h(t), which
+ * starts at the grasp point, moves to point 1 in move_s[0] along a minimum-jerk profile (the
+ * shape of human point-to-point hand motion, Flash & Hogan 1985: s = 10 tm^3 - 15 tm^4 +
+ * 6 tm^5, the quintic of host/arm/trajectory.py), rests there
  * rest_s[0], moves on to point 2, ... and stays at the last point.  The force on the arm,
  *     F = k_h (x_h - x_e) + b_h (xdot_h - xdot_e),     xdot_e = J(q) q'
  * is the end-effector wrench of the dynamics (moments 0), evaluated with the arm terms (every
  * update_steps steps, the bias extrapolated between as for any wrench); the hand feels -F (the
- * reaction force).  Hand time runs with the plant from the moment the hand is attached.
- * A caller-owned log takes one row per evaluation, ARM_HAND_LOG_COLUMNS doubles:
- *     t_s, x_h (3), x_e (3), F (3)
+ * reaction force).  Hand time t runs with the plant from the moment the hand is attached; it
+ * holds on at t = start_s.  A caller-owned log takes one row per evaluation from then on,
+ * ARM_HAND_LOG_COLUMNS doubles:
+ *     t_s (hand time), x_h (3), x_e (3), F (3)
  * until it is full. */
 #define ARM_HAND_MAX_POINTS 64
 #define ARM_HAND_LOG_COLUMNS 10
@@ -66,7 +69,7 @@ typedef struct {
     double xyz_m[ARM_HAND_MAX_POINTS][3];    /* base frame */
     double move_s[ARM_HAND_MAX_POINTS];      /* > 0: the move to point k */
     double rest_s[ARM_HAND_MAX_POINTS];      /* >= 0: the rest at point k */
-    double start_s;                          /* >= 0: held at the grasp point first */
+    double start_s;                          /* >= 0: when the hand takes hold */
     double stiffness_N_m;                    /* k_h > 0 */
     double damping_N_s_m;                    /* b_h >= 0 */
 } arm_hand_params_t;
@@ -74,6 +77,7 @@ typedef struct {
 typedef struct {
     arm_hand_params_t p;
     int active;
+    int holding;                             /* 1 from start_s on */
     uint64_t start_step;                     /* the plant's step count at attach */
     double grasp_m[3];
     double target_m[3], target_m_s[3];       /* x_h, xdot_h at the last evaluation */
@@ -83,7 +87,7 @@ typedef struct {
     uint32_t log_cap, log_len;
 } arm_hand_t;
 
-/* The hand's target and its rate at hand time t_s (the schedule above). */
+/* The hand's target and its rate at hand time t_s >= start_s (the schedule above). */
 void arm_hand_target(const arm_hand_t *h, double t_s, double x[3], double v[3]);
 
 /* A controller in the loop of sim_arm_plant_run_controlled: at time t_s with the joints at q, qd,
@@ -137,7 +141,7 @@ void arm_plant_joints(const arm_plant_t *ap, const plant_t *axes, double *q, dou
 /* The external wrench on the end effector from now on (re-evaluates the arm terms at once); while
  * a hand holds the arm its force replaces the wrench's at the next evaluation. */
 void arm_plant_set_wrench(arm_plant_t *ap, const plant_t *axes, const double f_ext[6]);
-/* The hand takes hold of the end effector where it is now (hand time 0); log: log_cap rows of
+/* The hand is attached (hand time 0; it holds on start_s later); log: log_cap rows of
  * ARM_HAND_LOG_COLUMNS (NULL for none), owned by the caller while the hand holds on.  0, or -1
  * for parameters that are not usable (nothing changes then). */
 int arm_plant_attach_hand(arm_plant_t *ap, const plant_t *axes, const arm_hand_params_t *p,
