@@ -23,14 +23,13 @@ command line.
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 
 import numpy as np
 
 from host.arm.impedance_loop import target_of
 from host.arm.trajectory import PROFILES, sequence
-from host.cli.command import Command
+from host.cli.command import Command, json_text
 from host.cli.move import _connect, _load
 from host.cli.options import add_link_options, finite, non_negative, positive
 
@@ -143,7 +142,7 @@ class Impedance(Command):
                    "current_limits_ma": [d.current_limit_ma for d in controller.drives],
                    "stopped": run.stopped} | loop_figures(run)
         if args.json:
-            print(json.dumps(figures))
+            print(json_text(figures))
         else:
             r = ", ".join(f"{v:.4f}" for v in figures["reached_m"])
             print(f"reached ({r}) m: final error {figures['final_error_m'] * 1e3:.1f} mm, peak "

@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 import types
 from dataclasses import dataclass
 from pathlib import Path
 
-from host.cli.command import Command
+from host.cli.command import Command, json_text
 
 
 @dataclass(frozen=True)
@@ -73,7 +72,7 @@ class Study(Command):
         paths = result.write_report(report) if report is not None else []
         figures = result.figures | ({"report": [str(p) for p in paths]} if paths else {})
         if as_json:
-            print(json.dumps(figures))
+            print(json_text(figures))
         else:
             print("\n".join(result.lines()))
             for path in paths:

@@ -21,7 +21,6 @@ has only its header), 2 for a bad command line.
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import threading
@@ -30,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from host.arm.trajectory import PROFILES
-from host.cli.command import Command
+from host.cli.command import Command, json_text
 from host.cli.impedance import DeviceLoop, add_gains, add_loop_options, loop_figures
 from host.cli.move import _load
 from host.cli.options import non_negative, positive
@@ -113,7 +112,7 @@ class Teach(Command):
             {"t_s": p.t_s, "xyz_m": list(p.xyz_m), "q_rad": list(p.q_rad), "why": p.why}
             for p in recorder.points], "stopped": run.stopped} | loop_figures(run)
         if args.json:
-            print(json.dumps(figures))
+            print(json_text(figures))
         else:
             print(f"wrote {len(recorder.points)} points to {args.out}")
         return 0
@@ -136,7 +135,7 @@ class Teach(Command):
             "gains": {"k_n_m": args.k, "b_n_s_m": args.b, "i_n_m_s": args.i}} | \
             loop_figures(run)
         if args.json:
-            print(json.dumps(figures))
+            print(json_text(figures))
         else:
             for k, v in enumerate(visits, start=1):
                 print(f"point {k}: error {v.error_m * 1e3:.1f} mm")
