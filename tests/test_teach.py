@@ -154,6 +154,8 @@ def test_study_cli_json_report_and_exit_status(tmp_path, capsys):
     assert "goals NOT met" in capsys.readouterr().out
     assert main(["study", "teach", "--hand", "nope"]) == 1
     assert "no hand 'nope'" in capsys.readouterr().err
+    assert main(["study", "teach", "--realtime"]) == 2
+    assert "--realtime goes with --wire" in capsys.readouterr().err
 
 
 def test_teach_record_and_play_on_the_emulator(emulator_factory, tmp_path, capsys):

@@ -1,6 +1,6 @@
 """`hilbridge study NAME [OPTIONS]`: a study's batch run and its figures.
 
-    hilbridge study teach [--wire] [--plain] [--report DIR] [--json]
+    hilbridge study teach [--wire [--realtime]] [--plain] [--report DIR] [--json]
 
 STUDIES is the registry: a study is one entry (name: module, summary), its module imported only
 when it runs. The module gives OPTIONS, a tuple of (flags, argparse keyword arguments) for its

@@ -5,7 +5,8 @@ on the hand and the position error (hand target - end effector) over the scenari
 Fig. 4-6, and the points a Recorder saved where the arm rested.
 
     res = run_model()                  # the model alone: the C arm plant + drives + hand
-    res = run_wire()                   # the emulated firmware in realtime, the loop over its pty
+    res = run_wire()                   # the emulated firmware in lockstep, the loop over its wire
+    res = run_wire(realtime=True)      # ... served in realtime on a pty, the loop on the wall
     res.figures["reaction_force_median_n"], res.write_report(Path("report"))
 
 Seed 000 reports ~10 N typical, up to 80 N just before the singular points P4 and P5, position
@@ -23,7 +24,7 @@ import numpy as np
 
 from host.arm.impedance import Gains
 from host.arm.teach import Recorder, TaughtPoint, teach_options
-from host.errors import HilbridgeError
+from host.errors import HilbridgeError, UsageError
 from host.robot import load_description
 
 DEFAULT_ROBOT = "seed3dof"
@@ -37,8 +38,12 @@ SEED000_REPORTED = {"reaction_force_typical_n": 10.0, "reaction_force_peak_n": 8
 # the model: the hand takes hold after this (hand.start_s is replaced by it)
 MODEL_START_S = 1.0
 # --wire: the host's time to connect, move the arm to START_M and enter teach mode before the
-# hand takes hold (hand.start_s is replaced by this)
-WIRE_PREP_S = 12.0
+# hand takes hold (hand.start_s is replaced by this), on the board's clock in lockstep, on the
+# wall clock in realtime (a loaded machine's imports and connect included). In lockstep the host
+# is in teach mode 0.8 s in, but the arm coasts for a while: it sagged while the torque was off
+# for the mode change, and teach mode feeds its friction forward while it moves (a hand taking
+# hold at 2 s met it at 0.64 m/s: 38 N); by 8 s it is at rest.
+WIRE_PREP_S = {"lockstep": 8.0, "realtime": 12.0}
 WIRE_RATE_HZ = 500.0
 # --wire: the bus watchdog; longer than the CLI's 0.1 s, so that a host stalled by a loaded
 # machine stops the study with its reason (LoopStalled) rather than the arm
@@ -168,60 +173,101 @@ def _replay(recorder: Recorder, run) -> None:
 
 
 def run_wire(robot: str = DEFAULT_ROBOT, hand: str = DEFAULT_HAND, *, plain: bool = False,
-             rate_hz: float = WIRE_RATE_HZ, prep_s: float = WIRE_PREP_S,
-             watchdog_s: float = WIRE_WATCHDOG_S) -> TeachResult:
-    """The scenario against the emulated firmware served in realtime (the CLI's embedded
-    emulator, `hilbridge emulate --robot seed3dof --hand seed000`), the teach loop over its pty
-    at rate_hz: connect, move to START_M in Position mode, teach mode, record; the hand takes
-    hold prep_s after the emulator starts."""
-    from host.arm.impedance_loop import WireLoop
-    from host.arm.motion import through_points
-    from host.arm.teach import teach_controller
-    from host.connect import connect
-    from host.robot import Robot
+             rate_hz: float = WIRE_RATE_HZ, prep_s: float | None = None,
+             watchdog_s: float = WIRE_WATCHDOG_S, realtime: bool = False) -> TeachResult:
+    """The scenario against the emulated firmware, the teach loop over its wire at rate_hz:
+    connect, move to START_M in Position mode, teach mode, record; the hand takes hold prep_s
+    (default WIRE_PREP_S) after the board starts. By default the board runs in lockstep with
+    the host (its UART paced at 1 Mbit/s, the loop's clock the board's: every period on time,
+    whatever else the machine runs); realtime: the board served on a pty in realtime, as
+    `hilbridge emulate --robot seed3dof --hand seed000` serves it, the loop on the wall
+    clock."""
     from sim_device.hand import load_hand
-    from sim_device.realtime import PtyServer
     from sim_device.robot import robot_board
 
     desc = load_description(robot)
-    model = desc.model()
+    if prep_s is None:
+        prep_s = WIRE_PREP_S["realtime" if realtime else "lockstep"]
     vhand = replace(load_hand(hand), start_s=prep_s)
-    terms, overrides = _terms(plain)
-    with robot_board(model) as board:
+    _, overrides = _terms(plain)
+    with robot_board(desc.model(), paced_uart=not realtime) as board:
         board.attach_hand(vhand)
-        with PtyServer(board) as server:
-            started = time.monotonic()
-            dev = connect(server.port, face="dynamixel", robot=Robot.of(desc), timeout_s=0.1)
-            try:
-                through_points(dev, desc.chain(), [START_M], segment_s=3.0, rate_hz=50.0,
-                               tol_counts=200, timeout_s=10.0)
-                controller = teach_controller(desc, **overrides)
-                loop = WireLoop(dev, controller, rate_hz=rate_hz, watchdog_s=watchdog_s)
-                loop.start([j.drive for j in model.joints])
-                ready = time.monotonic() - started
-                if ready > prep_s:
-                    raise HilbridgeError(f"the host took {ready:.1f} s to enter teach mode, "
-                                         f"after the hand took hold at {prep_s:g} s")
-                x_hold = controller.chain.position(loop.joints()[0])
-                recorder = Recorder(origin_m=tuple(x_hold))
-                remaining = vhand.duration_s - (time.monotonic() - started)
-                run = loop.run(lambda t: (x_hold, np.zeros(3)), remaining,
-                               on_period=recorder.on_period)
-                loop.hold()
-            finally:
-                dev.close()
+        if realtime:
+            run, recorder = _realtime_teach(board, desc, vhand, rate_hz, watchdog_s, overrides)
+        else:
+            run, recorder = _lockstep_teach(board, desc, vhand, rate_hz, watchdog_s, overrides)
         log = board.hand_log()
-    figures = {"rate_hz": rate_hz, "period_median_s": run.period_median_s,
+    figures = {"clock": "wall (realtime pty)" if realtime else "board (lockstep)",
+               "rate_hz": rate_hz, "period_median_s": run.period_median_s,
                "period_p99_s": run.period_p99_s, "late": run.late}
     run.raise_for_stop()
-    return TeachResult("wire", log, vhand, recorder.points, terms, figures)
+    return TeachResult("wire", log, vhand, recorder.points, _terms(plain)[0], figures)
+
+
+def _teach_on(dev, desc, vhand, rate_hz, watchdog_s, overrides, elapsed_s):
+    """On a connected device: to START_M in Position mode, teach mode, record until the hand's
+    script ends (elapsed_s() is the time since the board started); the run and the recorder."""
+    from host.arm.impedance_loop import WireLoop
+    from host.arm.motion import through_points
+    from host.arm.teach import teach_controller
+
+    model = desc.model()
+    through_points(dev, desc.chain(), [START_M], segment_s=3.0, rate_hz=50.0,
+                   tol_counts=200, timeout_s=10.0)
+    controller = teach_controller(desc, **overrides)
+    loop = WireLoop(dev, controller, rate_hz=rate_hz, watchdog_s=watchdog_s)
+    loop.start([j.drive for j in model.joints])
+    ready = elapsed_s()
+    if ready > vhand.start_s:
+        raise HilbridgeError(f"the host took {ready:.1f} s to enter teach mode, after the hand "
+                             f"took hold at {vhand.start_s:g} s")
+    x_hold = controller.chain.position(loop.joints()[0])
+    recorder = Recorder(origin_m=tuple(x_hold))
+    try:
+        run = loop.run(lambda t: (x_hold, np.zeros(3)), vhand.duration_s - elapsed_s(),
+                       on_period=recorder.on_period)
+        loop.hold()
+    finally:
+        controller.close()
+    return run, recorder
+
+
+def _lockstep_teach(board, desc, vhand, rate_hz, watchdog_s, overrides):
+    from host.dynamixel.client import DynamixelClient
+    from host.dynamixel.device import DynamixelDevice
+    from host.robot import Robot
+    from host.tuning.lockstep import LockstepTransport
+
+    transport = LockstepTransport(board, baudrate=1_000_000, quantum_s=board.step_s)
+    dev = DynamixelDevice(DynamixelClient(transport, reply_timeout_s=0.01),
+                          robot=Robot.of(desc), ids=[j.id for j in desc.joints])
+    return _teach_on(dev, desc, vhand, rate_hz, watchdog_s, overrides,
+                     lambda: board.time_s)
+
+
+def _realtime_teach(board, desc, vhand, rate_hz, watchdog_s, overrides):
+    from host.connect import connect
+    from host.robot import Robot
+    from sim_device.realtime import PtyServer
+
+    with PtyServer(board) as server:
+        started = time.monotonic()
+        dev = connect(server.port, face="dynamixel", robot=Robot.of(desc), timeout_s=0.1)
+        try:
+            return _teach_on(dev, desc, vhand, rate_hz, watchdog_s, overrides,
+                             lambda: time.monotonic() - started)
+        finally:
+            dev.close()
 
 
 # `hilbridge study teach` (host/cli/study.py): its options and its run, keyword arguments only
 OPTIONS = (
     (("--wire",), {"action": "store_true",
-                   "help": "run against the emulated firmware served in realtime, the teach loop "
-                           "over its pty (about a minute); default: the model alone"}),
+                   "help": "run against the emulated firmware, the teach loop over its wire, the "
+                           "board in lockstep (about 1.5 min); default: the model alone"}),
+    (("--realtime",), {"action": "store_true",
+                       "help": "with --wire: the board served in realtime on a pty, the loop on "
+                               "the wall clock (needs a machine that keeps the loop's rate)"}),
     (("--plain",), {"action": "store_true",
                     "help": "gravity compensation only (seed 000's teach mode, no hand-guiding "
                             "terms)"}),
@@ -231,14 +277,16 @@ OPTIONS = (
 )
 
 
-def run(*, wire: bool = False, plain: bool = False, hand: str = DEFAULT_HAND,
-        robot: str = DEFAULT_ROBOT) -> TeachResult:
+def run(*, wire: bool = False, realtime: bool = False, plain: bool = False,
+        hand: str = DEFAULT_HAND, robot: str = DEFAULT_ROBOT) -> TeachResult:
     """The study as `hilbridge study teach` runs it."""
     from sim_device.hand import HandError
 
     try:
+        if realtime and not wire:
+            raise UsageError("--realtime goes with --wire")
         if wire:
-            return run_wire(robot, hand, plain=plain)
+            return run_wire(robot, hand, plain=plain, realtime=realtime)
         return run_model(robot, hand, plain=plain)
     except HandError as exc:
         raise HilbridgeError(str(exc)) from None
