@@ -4,6 +4,7 @@ The firmware sources and the tests are compiled once per session with the projec
 each C TEST() is one pytest case.
 """
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -24,10 +25,14 @@ def _sources() -> list[Path]:
 
 
 def _build() -> Path:
+    """Build into a file of this process's own and rename it over the binary: pytest-xdist's
+    workers each collect this module, and one may be running the binary while another builds."""
     BUILD.mkdir(parents=True, exist_ok=True)
     includes = [f"-I{ROOT / d}" for d in ("firmware/core", "firmware/hal", "tests/c")]
-    cmd = ["gcc", *CFLAGS, *includes, *map(str, _sources()), "-lm", "-o", str(BINARY)]
+    fresh = BUILD / f"core_tests.{os.getpid()}"
+    cmd = ["gcc", *CFLAGS, *includes, *map(str, _sources()), "-lm", "-o", str(fresh)]
     subprocess.run(cmd, check=True)
+    os.replace(fresh, BINARY)
     return BINARY
 
 
