@@ -683,8 +683,13 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
 uint32_t hb_avr_eeprom(hb_avr_t *b, uint8_t *out, uint32_t cap)
 {
     uint32_t n = cap < HB_AVR_EEPROM_SIZE ? cap : HB_AVR_EEPROM_SIZE;
+    if (n == 0u)
+        return 0u;
+    /* simavr copies into ee and answers -1 all the same (its GET case leaves the result unset):
+     * the arguments are valid, so the copy is made */
     avr_eeprom_desc_t ee = {.ee = out, .offset = 0, .size = n};
-    return n != 0u && avr_ioctl(b->avr, AVR_IOCTL_EEPROM_GET, &ee) == 0 ? n : 0u;
+    avr_ioctl(b->avr, AVR_IOCTL_EEPROM_GET, &ee);
+    return n;
 }
 
 double hb_avr_bench_bare_s(const char *elf_path, uint64_t cycles)
