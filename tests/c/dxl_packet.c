@@ -3,7 +3,6 @@
 #include <string.h>
 
 #include "crc16.h"
-#include "harness.h"
 #include "hal_test.h"
 
 uint16_t dxlp_build(uint8_t *out, uint8_t id, uint8_t inst, const uint8_t *params, uint16_t n)
@@ -74,8 +73,7 @@ int dxlp_parse(const uint8_t *buf, uint16_t len, dxlp_status_t *out, int max)
 
 int dxlp_replies(dxlp_status_t *out, int max)
 {
-    CHECK(!hal_test_tx_overflow);
-    int n = dxlp_parse(hal_test_tx, hal_test_tx_len, out, max);
+    int n = hal_test_tx_overflow ? -1 : dxlp_parse(hal_test_tx, hal_test_tx_len, out, max);
     hal_test_tx_clear();
     return n;
 }

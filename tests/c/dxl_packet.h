@@ -24,7 +24,7 @@ uint16_t dxlp_build(uint8_t *out, uint8_t id, uint8_t inst, const uint8_t *param
  * header, instruction not 0x55, CRC mismatch, trailing bytes). */
 int dxlp_parse(const uint8_t *buf, uint16_t len, dxlp_status_t *out, int max);
 /* The status packets the recording HAL (hal_test.h) sent since the last call, into out; the
- * record is cleared.  -1: malformed output. */
+ * record is cleared.  -1: malformed output, or the record overflowed. */
 int dxlp_replies(dxlp_status_t *out, int max);
 
 /* Little-endian fields of size bytes. */
