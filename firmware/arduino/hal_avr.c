@@ -493,23 +493,99 @@ uint16_t hal_input_voltage_read_dV(void)
     return adc_scale_q10(adc_take(&sense_adc[0]), 50u * HB_VIN_DIVIDER);
 }
 
-/* ---- EEPROM ---------------------------------------------------------------------------------- */
+/* ---- EEPROM ----------------------------------------------------------------------------------
+ * A byte takes 3.4 ms to program (datasheet 8.4), and eeprom_update_byte waits for the one before:
+ * a slot save (up to 69 bytes, control_table.h) held the loop, and so the control tick, for up to
+ * a quarter of a second.  Writes are queued instead and leave through the EEPROM-ready interrupt,
+ * one per programming time, each only if it changes the cell; reads see the queued bytes.  A
+ * burst longer than the queue waits in the loop for room (only the first slot save of a blank
+ * EEPROM on the Uno). */
+#if defined(__AVR_ATmega2560__)
+#define EE_QUEUE 80u /* a whole slot, with room for the next write's bytes */
+#else
+#define EE_QUEUE 24u
+#endif
+static uint16_t ee_addr[EE_QUEUE];
+static uint8_t ee_data[EE_QUEUE];
+static volatile uint8_t ee_head, ee_len; /* the ISR takes from ee_head, the loop appends */
+
+/* Start the next queued write that changes its cell; with none left, stop the ready interrupt
+ * (it fires for as long as the EEPROM is idle).  Interrupts off. */
+static void ee_next(void)
+{
+    while (ee_len != 0u) {
+        uint16_t a = ee_addr[ee_head];
+        uint8_t d = ee_data[ee_head];
+        ee_head = (uint8_t)(ee_head + 1u == EE_QUEUE ? 0u : ee_head + 1u);
+        ee_len--;
+        EEAR = a;
+        EECR |= _BV(EERE);
+        if (EEDR != d) {
+            EEDR = d;
+            EECR |= _BV(EEMPE); /* then EEPE within 4 cycles */
+            EECR |= _BV(EEPE);
+            EECR |= _BV(EERIE);
+            return;
+        }
+    }
+    EECR &= (uint8_t)~_BV(EERIE);
+}
+
+ISR(EE_READY_vect)
+{
+    ee_next();
+}
+
+/* The newest queued value of address a, if one is queued.  The loop is the only writer of the
+ * queue, and the ISR only advances ee_head past entries it has programmed, so the entries seen
+ * here keep their values. */
+static bool ee_queued(uint16_t a, uint8_t *v)
+{
+    uint8_t head, len;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        head = ee_head;
+        len = ee_len;
+    }
+    for (uint8_t k = len; k > 0; k--) {
+        uint8_t i = (uint8_t)((head + k - 1u) % EE_QUEUE);
+        if (ee_addr[i] == a) {
+            *v = ee_data[i];
+            return true;
+        }
+    }
+    return false;
+}
 
 void hal_eeprom_read(uint16_t addr, uint8_t *data, uint16_t len)
 {
     for (uint16_t k = 0; k < len; k++) {
         uint32_t a = (uint32_t)addr + k;
-        data[k] = a < HAL_EEPROM_SIZE ? eeprom_read_byte((const uint8_t *)(uint16_t)a) : 0xFFu;
+        if (a >= HAL_EEPROM_SIZE)
+            data[k] = 0xFFu;
+        else if (!ee_queued((uint16_t)a, &data[k]))
+            data[k] = eeprom_read_byte((const uint8_t *)(uint16_t)a); /* waits out a write */
     }
 }
 
 void hal_eeprom_write(uint16_t addr, const uint8_t *data, uint16_t len)
 {
-    /* update: only changed bytes are written (3.4 ms each, and the cells' endurance) */
     for (uint16_t k = 0; k < len; k++) {
         uint32_t a = (uint32_t)addr + k;
-        if (a < HAL_EEPROM_SIZE)
-            eeprom_update_byte((uint8_t *)(uint16_t)a, data[k]);
+        if (a >= HAL_EEPROM_SIZE)
+            continue;
+        while (ee_len == EE_QUEUE) {
+        }
+        ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+        {
+            uint8_t i = (uint8_t)((ee_head + ee_len) % EE_QUEUE);
+            ee_addr[i] = (uint16_t)a;
+            ee_data[i] = data[k];
+            ee_len++;
+            if ((EECR & _BV(EEPE)) == 0u)
+                ee_next(); /* idle: start it here (simavr raises the interrupt only when a
+                            * write completes) */
+        }
     }
 }
 
