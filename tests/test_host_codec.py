@@ -116,10 +116,10 @@ def test_parser_matches_the_reference_on_any_stream_split_anywhere(stream, cuts)
     assert len(fast) == 0 and fast.next() is None
 
 
-def _reference_collect(ref, ids, length, signed, alerts, out):
+def _reference_collect(ref, ids, k, length, signed, alerts, out):
     """collect() written with the reference parser: take, for each ID in turn, the status the
     buffer begins with while it is that ID's, without an error and of `length` params."""
-    while len(out) < len(ids):
+    while k < len(ids):
         buf = bytes(ref.buf)
         if not buf.startswith(p.HEADER) or len(buf) < 7:
             break
@@ -127,16 +127,15 @@ def _reference_collect(ref, ids, length, signed, alerts, out):
         probe = p.ReferenceStatusParser()
         probe.feed(buf[:total])
         status = probe.next()
-        if (status is None or probe.dropped or len(probe) or status.id != ids[len(out)]
+        if (status is None or probe.dropped or len(probe) or status.id != ids[k]
                 or status.code or len(status.params) != length):
             break
         assert ref.next() == status
         alerts[status.id] = status.alert
-        out.append(
-            status.params if signed is None else int.from_bytes(status.params, "little",
-                                                                signed=signed)
-        )
-    return len(out)
+        out[status.id] = (status.params if signed is None
+                          else int.from_bytes(status.params, "little", signed=signed))
+        k += 1
+    return k
 
 
 answers = st.one_of(
@@ -153,13 +152,14 @@ answers = st.one_of(
 def test_collect_takes_what_the_reference_loop_takes(stream, cuts, signed):
     ids = (1, 2, 3)
     fast, ref = p.StatusParser(), p.ReferenceStatusParser()
-    fast_alerts, ref_alerts, fast_out, ref_out = {}, {}, [], []
+    fast_alerts, ref_alerts, fast_out, ref_out = {}, {}, {}, {}
+    k = 0
     for chunk in _split(stream, cuts):
         fast.feed(chunk)
         ref.feed(chunk)
-        assert fast.collect(ids, 4, signed, fast_alerts, fast_out) == _reference_collect(
-            ref, ids, 4, signed, ref_alerts, ref_out
-        )
+        taken = fast.collect(ids, k, 4, signed, fast_alerts, fast_out)
+        assert taken == _reference_collect(ref, ids, k, 4, signed, ref_alerts, ref_out)
+        k = taken
         assert (fast_out, fast_alerts) == (ref_out, ref_alerts)
         assert _parser_state(fast) == _parser_state(ref)
     assert list(fast.packets()) == list(ref.packets())  # what collect left, left as it was

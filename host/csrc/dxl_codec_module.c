@@ -402,35 +402,35 @@ static PyObject *int_from_le(const uint8_t *p, size_t n, int is_signed)
     return is_signed ? PyLong_FromLongLong((long long)v) : PyLong_FromUnsignedLongLong(v);
 }
 
-/* collect(ids, length, signed, alerts, out) -> len(out): the answers to a SYNC_READ that the
- * buffer begins with, taken in order for ids[len(out):] (a tuple): each one's alert bit is stored
- * in alerts[id], and its params appended to out (the list), as bytes, or as the int they hold
- * (little endian) when signed is not None.  Stops, leaving the bytes for next() and the caller's
- * waits and errors, at anything else: no complete status in front (garbage, a late answer of
- * another ID, too few bytes), one with an error or not `length` params, an ID not an int.  So
- * it drops nothing, and what the caller counts as lost while it waits for an ID is as before. */
+/* collect(ids, k, length, signed, alerts, out) -> the index of the first ID not taken: the
+ * answers to a SYNC_READ that the buffer begins with, taken in order for ids[k:] (a tuple): each
+ * one's alert bit is stored in alerts[id], and out[id] (a dict) is its params, as bytes, or as
+ * the int they hold (little endian) when signed is not None.  Stops, leaving the bytes for next()
+ * and the caller's waits and errors, at anything else: no complete status in front (garbage, a
+ * late answer of another ID, too few bytes), one with an error or not `length` params, an ID
+ * not an int.  So it drops nothing, and what the caller counts as lost while it waits for an ID
+ * is as before. */
 static PyObject *parser_collect(Parser *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (!check_nargs("collect", nargs, 5, 5)) {
+    if (!check_nargs("collect", nargs, 6, 6)) {
         return NULL;
     }
-    PyObject *ids = args[0], *alerts = args[3], *out = args[4];
-    Py_ssize_t length = PyLong_AsSsize_t(args[1]);
-    int as_int = args[2] != Py_None, is_signed = as_int ? PyObject_IsTrue(args[2]) : 0;
+    PyObject *ids = args[0], *alerts = args[4], *out = args[5];
+    Py_ssize_t k = PyLong_AsSsize_t(args[1]), length = PyLong_AsSsize_t(args[2]);
+    int as_int = args[3] != Py_None, is_signed = as_int ? PyObject_IsTrue(args[3]) : 0;
     if (PyErr_Occurred()) {
         return NULL;
     }
-    if (!PyTuple_Check(ids) || !PyDict_Check(alerts) || !PyList_Check(out)) {
-        PyErr_SetString(PyExc_TypeError, "collect(tuple, int, signed, dict, list)");
+    if (!PyTuple_Check(ids) || !PyDict_Check(alerts) || !PyDict_Check(out)) {
+        PyErr_SetString(PyExc_TypeError, "collect(tuple, int, int, signed, dict, dict)");
         return NULL;
     }
-    if (length < 0) {
-        PyErr_Format(PyExc_ValueError, "collect: %zd-byte answers", length);
+    if (k < 0 || length < 0) {
+        PyErr_Format(PyExc_ValueError, "collect from ID %zd of %zd-byte answers", k, length);
         return NULL;
     }
     dxl_scan_t *s = &self->scan;
-    Py_ssize_t k = PyList_GET_SIZE(out), n = PyTuple_GET_SIZE(ids);
-    while (k < n) {
+    for (Py_ssize_t n = PyTuple_GET_SIZE(ids); k < n; k++) {
         PyObject *id_obj = PyTuple_GET_ITEM(ids, k);
         long long id;
         size_t total;
@@ -448,13 +448,12 @@ static PyObject *parser_collect(Parser *self, PyObject *const *args, Py_ssize_t 
                                  : PyBytes_FromStringAndSize((const char *)body + 2, length);
         if (value == NULL ||
             PyDict_SetItem(alerts, id_obj, (error & 0x80u) ? Py_True : Py_False) < 0 ||
-            PyList_Append(out, value) < 0) {
+            PyDict_SetItem(out, id_obj, value) < 0) {
             Py_XDECREF(value);
             return NULL;
         }
         Py_DECREF(value);
         dxl_scan_take(s, total);
-        k++;
     }
     return PyLong_FromSsize_t(k);
 }
@@ -507,8 +506,8 @@ static PyMethodDef parser_methods[] = {
      "peek_id() -> the ID of the status next() would return, which stays in the buffer (the "
      "garbage before it is dropped, as next() drops it), or None if more bytes are needed"},
     {"collect", (PyCFunction)(void (*)(void))parser_collect, METH_FASTCALL,
-     "collect(ids, length, signed, alerts, out) -> len(out): the complete answers of ids, in "
-     "order, moved into out (see dxl_codec_module.c)"},
+     "collect(ids, k, length, signed, alerts, out) -> the index of the first ID not taken: the "
+     "complete answers of ids[k:], in order, moved into out (see dxl_codec_module.c)"},
     {"needed", (PyCFunction)parser_needed, METH_NOARGS,
      "needed() -> how many bytes to read next: never more than the packet at the head still "
      "lacks, so that a blocking read returns as soon as that packet is complete"},

@@ -12,7 +12,6 @@ with client.batch():                                # both packets in one write
 
 from __future__ import annotations
 
-import contextlib
 import time
 from collections.abc import Iterable, Mapping
 
@@ -46,6 +45,7 @@ class DynamixelClient:
         self._dirty = False  # a failed exchange may have left bytes on the line
         self._sync_reads: dict[tuple, bytes] = {}  # (address, length, ids) -> SYNC_READ packet
         self._held: bytearray | None = None  # inside batch(): the packets not written yet
+        self._batch = _Batch(self)
 
     # -- packet exchange ------------------------------------------------------------------------
 
@@ -69,8 +69,7 @@ class DynamixelClient:
             self._held.clear()
             self.transport.write(held)
 
-    @contextlib.contextmanager
-    def batch(self):
+    def batch(self) -> _Batch:
         """Send the packets of the calls in the block as one write: when an answer is first
         awaited, and at the end of the block (an exception too: what returned was sent).
 
@@ -80,18 +79,9 @@ class DynamixelClient:
 
         The bytes on the wire are the same; one write is one USB transfer on a serial adapter,
         one wake-up of an emulator, instead of one per packet. Outside a batch each packet is
-        written by its own call (dynamixel_sdk's way)."""
-        if self._held is not None:  # nested: the outer block sends
-            yield self
-            return
-        self._held = bytearray()
-        try:
-            yield self
-        finally:
-            try:
-                self._flush()
-            finally:
-                self._held = None
+        written by its own call (dynamixel_sdk's way). A block inside a block: the outer one
+        sends."""
+        return self._batch
 
     def _receive(self, dxl_id: int, instruction: int, expect: int = 0) -> p.Status:
         """The status of dxl_id. expect: the bytes the answers still to come should take (unstuffed,
@@ -123,9 +113,12 @@ class DynamixelClient:
                 parser.next()
                 continue
             if deadline is None:
-                self._flush()
+                if self._held:
+                    self._flush()
                 deadline = time.monotonic() + self.reply_timeout_s
-            data = self.transport.read(max(parser.needed(), expect - len(parser)))
+            n = expect - len(parser)  # not max(): its keyword parsing costs more than this
+            needed = parser.needed()
+            data = self.transport.read(n if n > needed else needed)
             if data:
                 parser.feed(data)
             elif time.monotonic() >= deadline:
@@ -219,13 +212,12 @@ class DynamixelClient:
 
     def sync_read(self, ids: Iterable[int], address: int, length: int) -> dict[int, bytes]:
         """One SYNC_READ; the devices answer in the order of ids."""
-        ids = tuple(ids)
-        return dict(zip(ids, self._sync_read(ids, address, length, None), strict=True))
+        return self._sync_read(tuple(ids), address, length, None)
 
     def _sync_read(
         self, ids: tuple[int, ...], address: int, length: int, signed: bool | None
-    ) -> list:
-        """The SYNC_READ of ids: each one's `length` bytes, or the int they hold (little endian)
+    ) -> dict:
+        """The SYNC_READ of ids: {id: its `length` bytes}, or the int they hold (little endian)
         unless signed is None. Every answer is asked for in one read."""
         key = (address, length, ids)
         packet = self._sync_reads.get(key)
@@ -236,17 +228,21 @@ class DynamixelClient:
             if len(self._sync_reads) >= _SYNC_READ_CACHE:
                 self._sync_reads.clear()
             self._sync_reads[key] = packet
-        self._write(packet)
-        parser, out, n = self.parser, [], len(ids)
+        self._write(packet)  # which leaves the parser empty
+        parser, out, k = self.parser, {}, 0
         # C takes the answers while they are fine; here are the reads, the waits, the errors
-        while (k := parser.collect(ids, length, signed, self.alerts, out)) < n:
-            self._wait(ids[k], p.SYNC_READ, (_STATUS_LEN + length) * (n - k), parser.dropped)
-            if parser.collect(ids, length, signed, self.alerts, out) > k:
-                continue
-            # an answer collect leaves: an error status, a wrong length, an ID that is no int
-            params = self._check_length(self._receive(ids[k], p.SYNC_READ), length, "SYNC_READ")
-            out.append(params if signed is None else int.from_bytes(params, "little",
-                                                                    signed=signed))
+        while k < len(ids):
+            self._wait(ids[k], p.SYNC_READ, (_STATUS_LEN + length) * (len(ids) - k),
+                       parser.dropped)
+            taken = parser.collect(ids, k, length, signed, self.alerts, out)
+            if taken == k:
+                # an answer collect leaves: an error status, a wrong length, an ID not an int
+                status = self._receive(ids[k], p.SYNC_READ)
+                params = self._check_length(status, length, "SYNC_READ")
+                out[ids[k]] = params if signed is None else int.from_bytes(params, "little",
+                                                                           signed=signed)
+                taken += 1
+            k = taken
         return out
 
     def sync_write(self, address: int, length: int, data: Mapping[int, bytes]) -> None:
@@ -295,9 +291,8 @@ class DynamixelClient:
 
     def sync_read_item(self, ids: Iterable[int], item: str | Item) -> dict[int, int]:
         it = resolve_item(item)
-        ids = tuple(ids)
         # decoded as it.decode does (each answer is it.size bytes)
-        return dict(zip(ids, self._sync_read(ids, it.address, it.size, it.signed), strict=True))
+        return self._sync_read(tuple(ids), it.address, it.size, it.signed)
 
     def sync_write_item(self, item: str | Item, values: Mapping[int, int]) -> None:
         it = resolve_item(item)
@@ -317,3 +312,27 @@ class DynamixelClient:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _Batch:
+    """DynamixelClient.batch()'s context manager (a class: a cycle's cost, not a generator's)."""
+
+    __slots__ = ("client", "depth")
+
+    def __init__(self, client: DynamixelClient):
+        self.client = client
+        self.depth = 0
+
+    def __enter__(self) -> DynamixelClient:
+        if self.depth == 0:
+            self.client._held = bytearray()
+        self.depth += 1
+        return self.client
+
+    def __exit__(self, *exc) -> None:
+        self.depth -= 1
+        if self.depth == 0:
+            try:
+                self.client._flush()
+            finally:
+                self.client._held = None
