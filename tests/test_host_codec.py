@@ -5,6 +5,7 @@ Streams are drawn with FF FF FD patterns in parameters (stuffing), garbage, fals
 CRCs, instruction packets and statuses of other IDs interleaved, and fed in random pieces."""
 
 import dataclasses
+from types import SimpleNamespace
 
 import pytest
 from host_fakes import ScriptedTransport
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 
 from host import control_table as ct
 from host import errors
+from host.dynamixel import client as client_module
 from host.dynamixel import protocol as p
 from host.dynamixel.client import DynamixelClient
 
@@ -339,3 +341,32 @@ def test_scan_in_a_batch_sends_its_ping_before_listening():
     with client.batch():
         assert [i.id for i in client.scan(0.01)] == [2]
     assert transport.written == [p.build_packet(p.BROADCAST_ID, p.PING)]
+
+
+class ClockedTransport(ScriptedTransport):
+    """A ScriptedTransport that, like a port, waits its timeout out when it has fewer bytes than
+    asked for: on a clock of its own (`now_s`), which the client's clock reads too."""
+
+    def __init__(self, answers=()):
+        super().__init__(answers)
+        self.now_s = 0.0
+
+    def read(self, n: int) -> bytes:
+        if len(self.input) < n:
+            self.now_s += self.timeout_s
+        return super().read(n)
+
+
+@pytest.mark.parametrize(("answers", "error"), [
+    ([], "no answer from ID 1"),  # nobody answers: one reply timeout
+    ([_positions({1: 5})], "no answer from ID 2"),  # the short read's timeout, then ID 2's wait
+    ([b"\x01\x02\x03"], "ID 1: SYNC_READ answer was corrupted"),  # garbage only: the same
+])
+def test_sync_read_gives_up_after_one_timeout_when_silent_two_when_partial(monkeypatch, answers,
+                                                                          error):
+    transport = ClockedTransport(answers)
+    monkeypatch.setattr(client_module, "time", SimpleNamespace(monotonic=lambda: transport.now_s))
+    client = DynamixelClient(transport, reply_timeout_s=0.05)
+    with pytest.raises((errors.NoResponse, errors.CorruptResponse), match=error):
+        client.sync_read_item([1, 2], "present_position")
+    assert transport.now_s == pytest.approx(0.05 * (1 + bool(answers)))

@@ -122,14 +122,18 @@ class DynamixelClient:
             if data:
                 parser.feed(data)
             elif time.monotonic() >= deadline:
-                self._dirty = True
-                name = self._name(instruction)
-                if parser.dropped > lost_before or len(parser):
-                    raise CorruptResponse(
-                        f"ID {dxl_id}: {name} answer was corrupted "
-                        f"({parser.crc_errors} CRC errors so far)"
-                    )
-                raise NoResponse(dxl_id, name, self.reply_timeout_s)
+                raise self._timed_out(dxl_id, instruction, lost_before)
+
+    def _timed_out(self, dxl_id: int, instruction: int, lost_before: int) -> Exception:
+        """The error of a wait for dxl_id's answer that timed out: CorruptResponse when bytes
+        were lost since `lost_before` (parser.dropped) or are left incomplete, else NoResponse."""
+        self._dirty = True
+        parser, name = self.parser, self._name(instruction)
+        if parser.dropped > lost_before or len(parser):
+            return CorruptResponse(
+                f"ID {dxl_id}: {name} answer was corrupted ({parser.crc_errors} CRC errors so far)"
+            )
+        return NoResponse(dxl_id, name, self.reply_timeout_s)
 
     @staticmethod
     def _name(instruction: int) -> str:
@@ -229,11 +233,19 @@ class DynamixelClient:
                 self._sync_reads.clear()
             self._sync_reads[key] = packet
         self._write(packet)  # which leaves the parser empty
-        parser, out, k = self.parser, {}, 0
-        # C takes the answers while they are fine; here are the reads, the waits, the errors
-        while k < len(ids):
-            self._wait(ids[k], p.SYNC_READ, (_STATUS_LEN + length) * (len(ids) - k),
-                       parser.dropped)
+        if self._held:
+            self._flush()
+        parser, out, n = self.parser, {}, len(ids)
+        # the answers of all, asked for in one read (fewer bytes only after the reply timeout);
+        # C takes them while they are fine; the loop below has the waits, the late and the errors
+        lost_before = parser.dropped
+        data = self.transport.read((_STATUS_LEN + length) * n)
+        if not data and n:
+            raise self._timed_out(ids[0], p.SYNC_READ, lost_before)
+        parser.feed(data)
+        k = parser.collect(ids, 0, length, signed, self.alerts, out)
+        while k < n:
+            self._wait(ids[k], p.SYNC_READ, (_STATUS_LEN + length) * (n - k), parser.dropped)
             taken = parser.collect(ids, k, length, signed, self.alerts, out)
             if taken == k:
                 # an answer collect leaves: an error status, a wrong length, an ID not an int
