@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import os
 import statistics
+import threading
 import time
 import tty
 
@@ -92,15 +93,15 @@ class EchoServer:
         master, self._slave = os.openpty()
         tty.setraw(self._slave)
         self.port = os.ttyname(self._slave)
-        self._pid = os.fork()
-        if self._pid == 0:
+        self.pid = os.fork()
+        if self.pid == 0:
             os.close(self._slave)
             _echo_child(master, request_len, reply)
         os.close(master)
 
     def close(self) -> None:
-        os.kill(self._pid, 9)
-        os.waitpid(self._pid, 0)
+        os.kill(self.pid, 9)
+        os.waitpid(self.pid, 0)
         os.close(self._slave)
 
 
@@ -135,17 +136,18 @@ def batched_cycle_block(client: DynamixelClient, goals: dict[int, int], n: int,
 
 
 class AnswerTransport(Transport):
-    """In process: every SYNC_READ written is answered at once with `answer`."""
+    """In process: every write that ends with `request` is answered at once with `answer`."""
 
     name = "answer"
 
-    def __init__(self, answer: bytes):
+    def __init__(self, request: bytes, answer: bytes):
         super().__init__("answer://", 0.1)
+        self.request = request
         self.answer = answer
         self.pending = b""
 
     def write(self, data: bytes) -> None:
-        if data[7] == p.SYNC_READ:  # INST: never stuffed (only bytes after FF FF FD are)
+        if data.endswith(self.request):
             self.pending = self.answer
 
     def read(self, n: int) -> bytes:
@@ -177,7 +179,7 @@ def host_cpu(goals: dict[int, int]) -> dict:
     C and in the Python reference."""
     sync_write, sync_read, answer = _messages(goals)
     sw_params, sr_params = _params(goals)
-    client = DynamixelClient(AnswerTransport(answer))
+    client = DynamixelClient(AnswerTransport(sync_read, answer))
     transport = client.transport
 
     def codec(build, parser_type):
@@ -196,18 +198,52 @@ def host_cpu(goals: dict[int, int]) -> dict:
 
     return {
         "client": _cpu_us(lambda: cycle_block(client, goals, 1, [])),
+        "client_one_write": _cpu_us(lambda: batched_cycle_block(client, goals, 1, [])),
         "transport": _cpu_us(bare),
         "codec_c": _cpu_us(codec(p.build_packet, p.StatusParser)),
         "codec_py": _cpu_us(codec(p.reference_build_packet, p.ReferenceStatusParser)),
     }
 
 
-def _figures(tag: str, echo_name: str, samples: dict, cycle_s: float) -> list:
-    """The cycle, the echo, their ratios and the split of one write pattern."""
+def _schedstat(path: str) -> tuple[int, int] | None:
+    """A task's CPU time (ns) and the times it was put on a CPU (wake-ups, and preemptions
+    resumed) from /proc/.../schedstat, or None where the kernel does not keep it."""
+    try:
+        with open(f"{path}/schedstat") as f:
+            run_ns, _, slices = (int(x) for x in f.read().split())
+    except (OSError, ValueError):
+        return None
+    return run_ns, slices
+
+
+class Profile:
+    """Per block of n cycles: the CPU time and the wake-ups per cycle of the host's thread and of
+    the server (the emulator's serve thread, or the echo child), from the kernel's schedstat of
+    each: the same count for both sides, whatever the process."""
+
+    def __init__(self):
+        self.host_us: list[float] = []
+        self.server_us: list[float] = []
+        self.server_wakes: list[float] = []
+
+    def measure(self, server: str, block, n: int, out: list) -> None:
+        host = f"/proc/self/task/{threading.get_native_id()}"
+        h0, s0 = _schedstat(host), _schedstat(server)
+        block(n, out)
+        h1, s1 = _schedstat(host), _schedstat(server)
+        if None in (h0, h1, s0, s1):
+            return
+        self.host_us.append((h1[0] - h0[0]) / n / 1000.0)
+        self.server_us.append((s1[0] - s0[0]) / n / 1000.0)
+        self.server_wakes.append((s1[1] - s0[1]) / n)
+
+
+def _figures(tag: str, echo_name: str, samples: dict, profiles: dict, cycle_s: float) -> list:
+    """The cycle, the echo, their ratios, the split and the profile of one write pattern."""
     c_med, c_p99 = _stats(samples["cycle"])
     e_med, e_p99 = _stats(samples["echo"])
     h_med, _ = _stats(samples["client_on_echo"])
-    return [
+    rows = [
         (f"dxl_cycle{tag}_sync_write3_sync_read3_median", round(c_med, 1), "us"),
         (f"dxl_cycle{tag}_sync_write3_sync_read3_p99", round(c_p99, 1), "us"),
         (f"dxl_cycle{tag}_rate", round(len(samples["cycle"]) / cycle_s), "cycles/s"),
@@ -221,6 +257,20 @@ def _figures(tag: str, echo_name: str, samples: dict, cycle_s: float) -> list:
         # ... and the cycle against it (the device's: firmware + serve loop)
         (f"dxl_cycle{tag}_over_cycle_on_echo_median", round(c_med / h_med, 2), "x"),
     ]
+    # where the time goes, per cycle (medians over blocks): CPU of each side, server wake-ups
+    names = {"cycle": f"dxl_cycle{tag}", "echo": echo_name,
+             "client_on_echo": f"dxl_cycle{tag}_on_echo"}
+    for kind, prof in profiles.items():
+        if not prof.host_us:
+            continue
+        server = "emulator" if kind == "cycle" else "echo_server"
+        rows += [
+            (f"{names[kind]}_host_cpu", round(statistics.median(prof.host_us), 1), "us"),
+            (f"{names[kind]}_{server}_cpu", round(statistics.median(prof.server_us), 1), "us"),
+            (f"{names[kind]}_{server}_wakeups", round(statistics.median(prof.server_wakes), 2),
+             "per cycle"),
+        ]
+    return rows
 
 
 def run() -> list[tuple[str, float, str]]:
@@ -235,7 +285,9 @@ def run() -> list[tuple[str, float, str]]:
     # they are, dynamixel_sdk's way), and one write of both (client.batch(), the same bytes)
     patterns = {"": (cycle_block, requests), "_one_write": (batched_cycle_block,
                                                             (sync_write + sync_read,))}
-    samples = {tag: {"cycle": [], "echo": [], "client_on_echo": []} for tag in patterns}
+    kinds = ("cycle", "echo", "client_on_echo")
+    samples = {tag: {kind: [] for kind in kinds} for tag in patterns}
+    profiles = {tag: {kind: Profile() for kind in kinds} for tag in patterns}
     busy_s = dict.fromkeys(patterns, 0.0)
     try:
         with (
@@ -243,22 +295,25 @@ def run() -> list[tuple[str, float, str]]:
             DynamixelClient(SerialTransport(port, timeout_s=0.1)) as client,
             DynamixelClient(SerialTransport(echo_server.port, timeout_s=1.0)) as echo_client,
         ):
+            emulator = f"/proc/self/task/{_serving_thread(port).native_id}"
+            echo = f"/proc/{echo_server.pid}"
+
             def blocks_of(cycle, writes):
                 return {
-                    "cycle": lambda n, out: cycle(client, goals, n, out),
-                    "echo": lambda n, out: echo_block(echo_client.transport, writes, len(answer),
-                                                      n, out),
-                    "client_on_echo": lambda n, out: cycle(echo_client, goals, n, out),
+                    "cycle": (emulator, lambda n, out: cycle(client, goals, n, out)),
+                    "echo": (echo, lambda n, out: echo_block(echo_client.transport, writes,
+                                                             len(answer), n, out)),
+                    "client_on_echo": (echo, lambda n, out: cycle(echo_client, goals, n, out)),
                 }
 
-            blocks = [(tag, kind, block) for tag, (cycle, writes) in patterns.items()
+            blocks = [(tag, kind, *block) for tag, (cycle, writes) in patterns.items()
                       for kind, block in blocks_of(cycle, writes).items()]
-            for _, _, block in blocks:
+            for *_, block in blocks:
                 block(WARMUP, [])
             for k in range(ROUNDS):
-                for tag, kind, block in blocks[k % len(blocks):] + blocks[: k % len(blocks)]:
+                for tag, kind, server, block in blocks[k % len(blocks):] + blocks[:k % len(blocks)]:
                     t0 = time.perf_counter()
-                    block(BLOCK, samples[tag][kind])
+                    profiles[tag][kind].measure(server, block, BLOCK, samples[tag][kind])
                     if kind == "cycle":
                         busy_s[tag] += time.perf_counter() - t0
     finally:
@@ -266,16 +321,23 @@ def run() -> list[tuple[str, float, str]]:
     cpu = host_cpu(goals)
     echo = f"pty_echo_{len(sync_write)}B+{len(sync_read)}B_{len(answer)}B"
     return [
-        *_figures("", echo, samples[""], busy_s[""]),
+        *_figures("", echo, samples[""], profiles[""], busy_s[""]),
         *_figures("_one_write", f"pty_echo_one_write_{len(sync_write) + len(sync_read)}B_"
-                  f"{len(answer)}B", samples["_one_write"], busy_s["_one_write"]),
+                  f"{len(answer)}B", samples["_one_write"], profiles["_one_write"],
+                  busy_s["_one_write"]),
         # in process: the host's CPU per cycle beside the same transport calls alone ...
         ("dxl_cycle_host_cpu_in_process", round(cpu["client"], 2), "us"),
+        ("dxl_cycle_one_write_host_cpu_in_process", round(cpu["client_one_write"], 2), "us"),
         ("dxl_cycle_transport_calls_in_process", round(cpu["transport"], 2), "us"),
         # ... and the codec's part (2 requests built, 3 answers parsed): C, Python reference
         ("dxl_cycle_codec_c", round(cpu["codec_c"], 2), "us"),
         ("dxl_cycle_codec_python_reference", round(cpu["codec_py"], 2), "us"),
     ]
+
+
+def _serving_thread(port: str) -> threading.Thread:
+    """The thread of sim_device.realtime.PtyServer serving port (named after it)."""
+    return next(t for t in threading.enumerate() if t.name == f"pty-server {port}")
 
 
 if __name__ == "__main__":
