@@ -1,7 +1,8 @@
 """Serve a virtual board on a pseudo-terminal, paced to the wall clock.
 
-The loop runs in C (sim_board_serve, csrc/serve.h): it sleeps in ppoll() until input or the next
-control tick, advances the virtual clock to the wall clock, feeds the received bytes and writes the
+The loop runs in C (sim_board_serve, csrc/serve.h): it sleeps in poll() until input or the next
+control tick (a timerfd armed once per tick, not a poll timeout armed and cancelled at every
+request), advances the virtual clock to the wall clock, feeds the received bytes and writes the
 answer at once. Python only starts it in a thread (ctypes releases the GIL) and stops it.
 
 The server keeps its own descriptor of the pty's slave side open for its whole life, so the master

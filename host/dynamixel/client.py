@@ -341,10 +341,12 @@ class _Batch:
         self.depth += 1
         return self.client
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
         self.depth -= 1
         if self.depth == 0:
+            client = self.client
             try:
-                self.client._flush()
+                if client._held:  # an awaited answer sent the rest already
+                    client._flush()
             finally:
-                self.client._held = None
+                client._held = None

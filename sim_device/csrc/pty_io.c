@@ -4,6 +4,8 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
+#include <sys/timerfd.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -61,7 +63,7 @@ int pty_flush(int fd, pty_out_t *out, pty_tx_fn tx, void *board)
     }
 }
 
-static double mono_s(void)
+double pty_now_s(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -70,13 +72,13 @@ static double mono_s(void)
 
 void pty_pace_start(pty_pace_t *p, uint64_t steps)
 {
-    p->t0_s = mono_s();
+    p->t0_s = pty_now_s();
     p->steps0 = steps;
 }
 
 uint64_t pty_pace_target(pty_pace_t *p, uint64_t steps, double h_s, double max_lag_s)
 {
-    double elapsed = mono_s() - p->t0_s;
+    double elapsed = pty_now_s() - p->t0_s;
     double lag = elapsed - (double)(steps - p->steps0) * h_s;
     if (lag > max_lag_s) {
         p->t0_s += lag - max_lag_s;
@@ -87,6 +89,45 @@ uint64_t pty_pace_target(pty_pace_t *p, uint64_t steps, double h_s, double max_l
 
 double pty_pace_wait_s(const pty_pace_t *p, uint64_t step, double h_s, double max_s)
 {
-    double wait = (double)(step - p->steps0) * h_s - (mono_s() - p->t0_s);
+    double wait = (double)(step - p->steps0) * h_s - (pty_now_s() - p->t0_s);
     return wait < 0.0 ? 0.0 : (wait > max_s ? max_s : wait);
+}
+
+double pty_pace_due_s(const pty_pace_t *p, uint64_t step, double h_s)
+{
+    return p->t0_s + (double)(step - p->steps0) * h_s;
+}
+
+int pty_alarm_open(pty_alarm_t *a)
+{
+    a->armed_s = -1.0;
+    a->fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    return a->fd < 0 ? -errno : 0;
+}
+
+int pty_alarm_before(pty_alarm_t *a, double at_s, double now_s, double max_s, int fired)
+{
+    if (at_s > now_s + max_s) {
+        at_s = now_s + max_s;
+    }
+    if (!fired && a->armed_s > now_s && a->armed_s <= at_s) {
+        return 0; /* a wake-up no later than at_s is pending */
+    }
+    /* A deadline already past fires at once; setting it also clears the fd's expiry.  (A zero
+     * it_value would disarm it instead: the monotonic clock is never there.) */
+    double whole_s = floor(at_s);
+    struct itimerspec spec = {{0, 0}, {(time_t)whole_s, (long)((at_s - whole_s) * 1e9)}};
+    if (timerfd_settime(a->fd, TFD_TIMER_ABSTIME, &spec, NULL) < 0) {
+        return -errno;
+    }
+    a->armed_s = at_s;
+    return 0;
+}
+
+void pty_alarm_close(pty_alarm_t *a)
+{
+    if (a->fd >= 0) {
+        close(a->fd);
+    }
+    a->fd = -1;
 }

@@ -39,5 +39,25 @@ void pty_pace_start(pty_pace_t *p, uint64_t steps);
 uint64_t pty_pace_target(pty_pace_t *p, uint64_t steps, double h_s, double max_lag_s);
 /* Seconds until step `step` is due, within [0, max_s]. */
 double pty_pace_wait_s(const pty_pace_t *p, uint64_t step, double h_s, double max_s);
+/* When step `step` is due, on CLOCK_MONOTONIC in seconds. */
+double pty_pace_due_s(const pty_pace_t *p, uint64_t step, double h_s);
+/* CLOCK_MONOTONIC in seconds. */
+double pty_now_s(void);
+
+/* A wake-up at an absolute time: a timerfd the loop polls beside its descriptors, instead of a
+ * poll timeout.  A timeout is armed and cancelled at every wake (a request answered between two
+ * ticks too), each a reprogramming of the CPU's timer, costly in a virtual machine; the alarm is
+ * armed once per deadline. */
+typedef struct {
+    int fd;
+    double armed_s; /* the deadline it is armed for; a past or negative one: none pending */
+} pty_alarm_t;
+
+/* 0, or -errno. */
+int pty_alarm_open(pty_alarm_t *a);
+/* Wake no later than at_s (and not later than now_s + max_s): re-armed only when no deadline is
+ * pending before at_s, or fired (poll reported the fd readable).  0, or -errno. */
+int pty_alarm_before(pty_alarm_t *a, double at_s, double now_s, double max_s, int fired);
+void pty_alarm_close(pty_alarm_t *a);
 
 #endif

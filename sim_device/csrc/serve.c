@@ -1,12 +1,10 @@
 /* serve.c -- the realtime serve loop of the virtual board (pty + CAN socket); see serve.h.  The
  * lockstep loop it paces is board.c, reached only through board.h. */
-#define _GNU_SOURCE /* ppoll */
 #include "serve.h"
 
 #include <errno.h>
 #include <poll.h>
 #include <sys/socket.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "pty_io.h"
@@ -107,6 +105,10 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
         (can_fd >= 0 && (err = pty_set_nonblock(can_fd)) != 0)) {
         return err;
     }
+    pty_alarm_t alarm; /* the next tick's wake-up, armed once per tick (pty_io.h) */
+    if ((err = pty_alarm_open(&alarm)) != 0) {
+        return err;
+    }
     static __thread pty_out_t out; /* 8 KB: kept off the stack of the serving thread */
     out.off = out.len = 0;
     can_io_t can = {.fd = can_fd, .out_pending = 0};
@@ -114,7 +116,7 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
     const uint64_t steps_per_tick = sim_board_steps_per_tick(b);
     pty_pace_t pace;
     pty_pace_start(&pace, sim_board_steps(b));
-    short revents = 0, can_revents = 0;
+    short revents = 0, can_revents = 0, alarm_revents = 0;
     while (!*stop && err == 0) {
         uint64_t steps = sim_board_steps(b);
         uint64_t target = pty_pace_target(&pace, steps, h_s, SERVE_MAX_LAG_S);
@@ -142,26 +144,31 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
             err = can_flush(b, &can);
         }
         uint64_t next_tick = (sim_board_steps(b) / steps_per_tick + 1) * steps_per_tick;
-        double wait = pty_pace_wait_s(&pace, next_tick, h_s, SERVE_MAX_WAIT_S);
-        struct timespec ts = {0, (long)(wait * 1e9)};
+        if (err == 0) {
+            err = pty_alarm_before(&alarm, pty_pace_due_s(&pace, next_tick, h_s), pty_now_s(),
+                                   SERVE_MAX_WAIT_S, alarm_revents != 0);
+        }
         /* No client on the pty: poll would report HUP at once, so leave it out for one wait
          * instead of spinning (a negative fd is skipped by poll). */
-        struct pollfd pfd[2] = {{hup ? -1 : uart_fd, POLLIN, 0}, {can.fd, POLLIN, 0}};
+        struct pollfd pfd[3] = {
+            {hup ? -1 : uart_fd, POLLIN, 0}, {can.fd, POLLIN, 0}, {alarm.fd, POLLIN, 0}};
         if (out.off != out.len) {
             pfd[0].events |= POLLOUT;
         }
         if (can.out_pending) {
             pfd[1].events |= POLLOUT;
         }
-        revents = can_revents = 0;
-        int n = ppoll(pfd, 2, &ts, NULL);
+        revents = can_revents = alarm_revents = 0;
+        int n = err == 0 ? poll(pfd, 3, -1) : 0;
         if (n < 0 && errno != EINTR) {
             err = -errno;
         } else if (n > 0) {
             revents = pfd[0].revents;
             can_revents = pfd[1].revents;
+            alarm_revents = pfd[2].revents;
         }
     }
+    pty_alarm_close(&alarm);
     return err;
 }
 
