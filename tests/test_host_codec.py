@@ -5,6 +5,8 @@ Streams are drawn with FF FF FD patterns in parameters (stuffing), garbage, fals
 CRCs, instruction packets and statuses of other IDs interleaved, and fed in random pieces."""
 
 import dataclasses
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import pytest
@@ -370,3 +372,12 @@ def test_sync_read_gives_up_after_one_timeout_when_silent_two_when_partial(monke
     with pytest.raises((errors.NoResponse, errors.CorruptResponse), match=error):
         client.sync_read_item([1, 2], "present_position")
     assert transport.now_s == pytest.approx(0.05 * (1 + bool(answers)))
+
+
+def test_without_the_built_codec_the_import_says_how_to_build_it():
+    code = ("import sys; sys.modules['host._codec'] = None\n"
+            "try:\n    import host.dynamixel.protocol\n"
+            "except ImportError as exc:\n    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert "host._codec" in out and "pip install -e ." in out

@@ -18,7 +18,13 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from host import _codec
+try:
+    from host import _codec
+except ImportError as exc:  # no pure-Python fallback: the extension is built with the package
+    raise ImportError(
+        "host._codec, the C Dynamixel codec (host/csrc/dxl_codec.c), is not built: install the "
+        "checkout with `pip install -e .` (or `make install`)"
+    ) from exc
 
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE
