@@ -214,8 +214,8 @@ def open_pool(spec: str | cf.Executor | Pool | None = None) -> Iterator[Pool]:
     elif spec.startswith("dask-local:"):
         n = _count(spec[11:], spec)
         distributed = _dask()
-        # single-threaded worker processes: a case holds the GIL (the board steps in C, the
-        # models in numpy), so threads would not run two at once
+        # single-threaded worker processes: a case is mostly Python holding the GIL (the wire
+        # protocol between the board's C steps, python-control), so threads would take turns
         # silence_logs: the nannies' warnings (a worker slow to stop on a loaded machine) are
         # not the user's business; errors still show
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,

@@ -126,7 +126,7 @@ class OptimiseResult:
 
     def as_dict(self) -> dict:
         out = {
-            "best_objective": self.f_best,
+            "best_objective": self.f_best if math.isfinite(self.f_best) else None,  # strict JSON
             "best_x": None if self.x_best is None else self.x_best.tolist(),
             "evaluations": self.evaluations,
             "wall_s": self.wall_s,
