@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from host.errors import RobotDescriptionError, UsageError
@@ -147,6 +147,19 @@ class Outcome:
         return out
 
 
+def with_seed_choice(spec, drive):
+    """spec with coefficient-match's Kp and w, where it leaves them unset, as the seed chooses
+    them for the drive's motor (host.tuning.coefficient_match.seed_choice); spec itself without a
+    drive."""
+    from host.tuning import coefficient_match
+
+    if drive is None:
+        return spec
+    kp, wn = coefficient_match.seed_choice(drive)
+    return replace(spec, match_kp=kp if spec.match_kp is None else spec.match_kp,
+                   match_wn_rad_s=wn if spec.match_wn_rad_s is None else spec.match_wn_rad_s)
+
+
 def tune(
     source: PlantSource,
     methods: Sequence[str] = METHODS,
@@ -173,7 +186,7 @@ def tune(
     and Outcome.robust picks the design that holds across that spread, its worst case stated."""
     from host.tuning import methods as tune_methods
 
-    spec = tune_methods.TuneSpec() if spec is None else spec
+    spec = with_seed_choice(tune_methods.TuneSpec() if spec is None else spec, source.drive)
     if emulator is not None and source.drives is None:
         raise UsageError("an emulator needs the plant's drives (a transfer function has none)")
     if robust is not None and source.drive is None:
