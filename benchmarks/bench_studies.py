@@ -10,6 +10,14 @@ serial loop measured in the same run, for a lockstep case and for a cheap model 
     studies_model_evals_s_<how>        Rastrigin evaluations per second: the serial loop, one
                                        batch in even chunks on local:2, and the Bees Algorithm's
                                        40-point cycles on local:2 (a round trip per cycle)
+    studies_seed001_eval_s_<how>       one evaluation of seed 001's problem (eq. 20 over the
+                                       12-point path, the model alone: 24000 controller periods),
+                                       the serial loop and per evaluation in Bees cycles on local:2
+    studies_seed001_bees_cycle_s       wall time of one Bees cycle on seed 001's problem (40
+                                       evaluations) on local:2, the mean over SEED_CYCLES cycles
+    studies_seed001_bees_1000_s        1000 such cycles (seed 001's Table 4 run; the goal: <= 60 s
+                                       on this machine class), from the cycles measured; with
+                                       BENCH_SEED001_FULL=1 the whole 1000-cycle run is timed
 
 On this 2-core machine shared with other jobs the ratios are the figures to read: the
 absolute rates move with the load.
@@ -18,6 +26,7 @@ absolute rates move with the load.
 from __future__ import annotations
 
 import functools
+import os
 import statistics
 import time
 
@@ -27,6 +36,8 @@ RUNS = 3
 MC_CASES = 16
 MODEL_POINTS = 40_000
 EXECUTORS = ("serial", "local:1", "local:2", "dask-local:2")
+SEED_CYCLES = 3
+SEED_SERIAL_EVALS = 5
 
 
 def _mc_cases():
@@ -108,7 +119,39 @@ def run() -> list[tuple[str, float, str]]:
     figures += [("studies_model_evals_s_local2_one_batch", one, "evals/s (even chunks)"),
                 ("studies_model_evals_s_local2_bees_cycles", cycles,
                  f"evals/s ({bees.BeesParameters().evaluations_per_cycle} a batch)")]
-    return figures
+    return figures + _seed001()
+
+
+def _seed001() -> list[tuple[str, float, str]]:
+    """The Bees Algorithm on seed 001's problem (the sinusoidal function): a cycle's wall time."""
+    from host.studies import batch, bees, seed001
+
+    problem = seed001.seed001_problem("sinusoidal")
+    x = np.array(seed001.start_gains())
+    problem.fn(x)  # the plant, the path's samples and the controller made out of the timing
+    t = time.perf_counter()
+    for _ in range(SEED_SERIAL_EVALS):
+        problem.fn(x)
+    serial = (time.perf_counter() - t) / SEED_SERIAL_EVALS
+    params = bees.BeesParameters()
+    full = os.environ.get("BENCH_SEED001_FULL") == "1"
+    cycles = seed001.ITERATIONS if full else SEED_CYCLES
+    with batch.open_pool("local:2") as pool:
+        batch.run_batch(problem.fn, [x, x], pool)  # each worker makes its plant first
+        r = bees.minimise(problem, params.ns + cycles * params.evaluations_per_cycle,
+                          params, seed=0, executor=pool)
+    n, _ = np.array(r.history).T
+    # history: after the scouts, then after each cycle; a cycle's time from the total
+    cycle_s = r.wall_s / (len(n) - 1 + params.ns / params.evaluations_per_cycle)
+    per_eval = r.wall_s / r.evaluations
+    return [
+        ("studies_seed001_eval_s_serial_loop", serial, f"s (mean of {SEED_SERIAL_EVALS})"),
+        ("studies_seed001_eval_s_local2_bees_cycles", per_eval, "s per evaluation"),
+        ("studies_seed001_bees_cycle_s", cycle_s,
+         f"s ({params.evaluations_per_cycle} evaluations, local:2, {cycles} cycles)"),
+        ("studies_seed001_bees_1000_s", r.wall_s if full else cycle_s * seed001.ITERATIONS,
+         "s (timed)" if full else f"s (extrapolated from {cycles} cycles; goal <= 60)"),
+    ]
 
 
 if __name__ == "__main__":

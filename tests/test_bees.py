@@ -78,7 +78,7 @@ def test_the_three_optimisers_meet_the_same_budget_and_the_figure_is_drawn(tmp_p
         if r.name == "bees_algorithm" and r.error:
             pytest.skip(f"the reference implementation is {r.error}")
         assert 0 < r.evaluations <= 1500 and r.f_best < 1e-4, r.name
-    path = optimisers.convergence_figure(runs, p, tmp_path / "convergence.png")
+    path = optimisers.convergence_figure([(p, runs)], tmp_path / "convergence.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

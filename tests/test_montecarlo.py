@@ -6,7 +6,6 @@ does not."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 
@@ -14,7 +13,6 @@ import numpy as np
 import pytest
 
 from host import cli
-from host.cli import study_bees, study_montecarlo
 from host.cli.emulators import lockstep_emulator
 from host.errors import HilbridgeError, UsageError
 from host.studies import montecarlo as mc
@@ -22,22 +20,8 @@ from host.tuning import methods, session
 
 
 def study(argv: list[str]) -> int:
-    """`hilbridge study ARGV` (its modules' add_parser/run under the CLI's exit statuses, until
-    the study command's registry lists them)."""
-    if "study" in cli.COMMANDS:
-        return cli.main(["study", *argv])
-    parser = argparse.ArgumentParser(prog="hilbridge study")
-    sub = parser.add_subparsers(dest="study", required=True)
-    modules = {"bees": study_bees, "montecarlo": study_montecarlo}
-    for module in modules.values():
-        module.add_parser(sub)
-    args = parser.parse_args(argv)
-    try:
-        return modules[args.study].run(args)
-    except UsageError:
-        return cli.EXIT_USAGE
-    except HilbridgeError:
-        return cli.EXIT_REFUSED
+    """`hilbridge study ARGV`."""
+    return cli.main(["study", *argv])
 
 
 def test_tolerances_are_parsed_and_a_bad_one_refused_by_name():
@@ -141,13 +125,19 @@ def test_cli_lists_the_samples_that_failed_with_their_error_and_exits_1(monkeypa
     out = json.loads(captured.out)
     failed = [f["index"] for f in out["failures"]]
     assert 0 < out["failed"] == len(failed) < 6 and out["ran"] == 6 - len(failed)
-    assert (f"sample {failed[0]}: HilbridgeError: this board refuses a motor above its nominal R"
-            in captured.err)
+    assert {f["error"] for f in out["failures"]} == {
+        "HilbridgeError: this board refuses a motor above its nominal R"}
 
 
-def test_cli_refuses_a_design_whose_step_cannot_be_measured(capsys):
-    # a step of 1e9 counts saturates the PWM: the predicted step never reaches 90 %
-    assert study(["montecarlo", "--motor", "seed004", "--step", "1e9"]) == cli.EXIT_USAGE
+def test_cli_reports_a_step_the_firmware_refuses_on_every_sample(capsys):
+    # 1e9 counts is beyond the axis' position limits: each board refuses the goal
+    assert study(["montecarlo", "--motor", "seed004", "--step", "1e9", "--samples", "2",
+                  "--executor", "serial"]) == cli.EXIT_REFUSED
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in out if line.startswith("error:")] == ["error"] * 3
+    assert all("DataLimitError: ID 1 refused WRITE" in line for line in out
+               if line.startswith("error:"))
+    assert "the nominal drive" in out[-1]
 
 
 def test_cli_refuses_a_robot_without_its_joint():

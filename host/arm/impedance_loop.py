@@ -53,7 +53,9 @@ def target_of(traj) -> Target:
 @dataclass
 class LoopRun:
     """One run: each period's start time (s since the run's start; the time of its read),
-    joints, currents sent (mA), end effector and desired position; the period statistics."""
+    joints, currents sent (mA), end effector and desired position, the Present Current (mA)
+    and Present PWM (885 = 100 %) of its read (NaN where the face has none: CANopen); the period
+    statistics."""
 
     t_s: np.ndarray
     q: np.ndarray
@@ -63,6 +65,8 @@ class LoopRun:
     x_desired_m: np.ndarray
     force_n: np.ndarray
     rate_hz: float
+    present_current_ma: np.ndarray
+    present_pwm: np.ndarray
     stopped: str = "done"  # "done", "stop" (the caller's stop()), "diverged", "stalled"
     diverged: str | None = None  # why the loop went unstable
     stalled: str | None = None  # how long the host was silent, past the watchdog
@@ -109,6 +113,10 @@ class LoopRun:
         return np.linalg.norm(self.x_desired_m - self.x_m, axis=-1)
 
 
+def _nan(value: int | None) -> float:
+    return math.nan if value is None else float(value)
+
+
 @dataclass
 class WireLoop:
     """The controller driving a device's axes over its wire. `dev` must carry the robot
@@ -120,6 +128,7 @@ class WireLoop:
     watchdog_s: float | None = DEFAULT_WATCHDOG_S
     clock: object = None
     _stop: bool = field(default=False, init=False)
+    last_states: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
         if not (math.isfinite(self.rate_hz) and 0 < self.rate_hz <= RATE_MAX_HZ):
@@ -137,8 +146,9 @@ class WireLoop:
             self.clock = clock_of(self.dev.client.transport)
 
     def joints(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """q (rad), qd (rad/s) from one SYNC_READ, and the clock's time of it."""
-        states = self.dev.read_state(self.ids)
+        """q (rad), qd (rad/s) from one SYNC_READ, and the clock's time of it (the whole read
+        kept as last_states)."""
+        states = self.last_states = self.dev.read_state(self.ids)
         t = self.clock.now()
         q = np.array([states[i].position_rad for i in self.ids])
         qd = np.array([states[i].velocity_rad_s for i in self.ids])
@@ -171,7 +181,8 @@ class WireLoop:
         ctl = self.controller
         guard = Guard(ctl)
         period = 1.0 / self.rate_hz
-        rows: dict[str, list] = {k: [] for k in ("t", "q", "qd", "i", "x", "xd", "f")}
+        rows: dict[str, list] = {k: [] for k in ("t", "q", "qd", "i", "x", "xd", "f", "pc",
+                                                  "pwm")}
         stopped, reason, stall = "done", None, None
         t0 = self.clock.now()
         last_write = t0
@@ -201,9 +212,11 @@ class WireLoop:
                 break
             send_currents(self.dev, dict(zip(self.ids, out.current_ma, strict=True)))
             last_write = self.clock.now()
+            present = [self.last_states[i] for i in self.ids]
             for key, v in (("t", t), ("q", q), ("qd", qd), ("i", out.current_ma),
                            ("x", out.x_m), ("xd", np.asarray(x_d, dtype=float)),
-                           ("f", out.force_n)):
+                           ("f", out.force_n), ("pc", [_nan(s.current) for s in present]),
+                           ("pwm", [_nan(s.pwm) for s in present])):
                 rows[key].append(v)
             if on_period is not None:
                 on_period(t, q, out)
@@ -216,6 +229,7 @@ class WireLoop:
 
         return LoopRun(np.array(rows["t"], dtype=float), arr("q", n), arr("qd", n),
                        arr("i", n), arr("x", 3), arr("xd", 3), arr("f", 3), self.rate_hz,
+                       arr("pc", n), arr("pwm", n),
                        stopped=stopped, diverged=reason, stalled=stall)
 
     def hold(self) -> dict[int, int]:

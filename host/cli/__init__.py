@@ -65,7 +65,7 @@ COMMANDS: dict[str, CommandInfo] = {
     "teach": CommandInfo("host.cli.teach", "Teach",
                          "teach by hand: record points where the arm rests, play them back"),
     "study": CommandInfo("host.cli.study", "Study",
-                         "run a study (teach, ...) and print or plot its figures"),
+                         "run a study (teach, bees, energy, montecarlo): its figures, plots"),
 }
 
 

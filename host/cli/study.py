@@ -1,6 +1,9 @@
 """`hilbridge study NAME [OPTIONS]`: a study's batch run and its figures.
 
     hilbridge study teach [--wire [--realtime]] [--plain] [--report DIR] [--json]
+    hilbridge study bees [--function F] [--iterations N] [--executor E] [--report DIR] [--json]
+    hilbridge study energy [--gains table4|bees|FILE] [--wire F] [--report DIR] [--json]
+    hilbridge study montecarlo (--robot R --joint N | --motor M) [--samples N] [--json]
 
 STUDIES is the registry: a study is one entry (name: module, summary), its module imported only
 when it runs. The module gives OPTIONS, a tuple of (flags, argparse keyword arguments) for its
@@ -31,6 +34,12 @@ class StudyInfo:
 STUDIES: dict[str, StudyInfo] = {
     "teach": StudyInfo("host.studies.teach", "seed 000's teach-by-hand scenario: reaction force "
                                              "and position error (Fig. 4-6)"),
+    "bees": StudyInfo("host.cli.study_bees", "the Bees Algorithm on seed 001's problem beside "
+                                             "differential evolution (Table 4, Fig. 5)"),
+    "energy": StudyInfo("host.cli.study_energy", "the energy each trajectory function costs, the "
+                                                 "model and the wire (Table 5, Fig. 7-8)"),
+    "montecarlo": StudyInfo("host.cli.study_montecarlo", "a gain set's step over a spread of "
+                                                         "perturbed plants (lockstep)"),
 }
 
 

@@ -12,67 +12,60 @@ Prints p5/p50/p95 of each figure beside the nominal drive's; --json: `samples`, 
 {p5, p50, p95, min, max} per metric (rise_s, overshoot_pct, settling_s, steady_state_error,
 pm_deg, gm_db: the margins from the perturbed plant's sampled loop), the fractions stable and
 settled, the worst case; --csv FILE one row per sample; --report DIR samples.csv, steps.png,
-histograms.png, montecarlo.md. Exit status 1 when a sample could not be measured (each is listed).
+histograms.png, montecarlo.md. Exit status 1 when a sample could not be measured (each is listed)
+or the run was interrupted (the samples so far are reported).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from host.cli.options import positive
-from host.cli.study_options import add_executor_options, add_spread_options
+from host.cli.study_options import EXECUTOR_OPTIONS, spread_options
 from host.tuning import METHODS
 
 DEFAULT_SAMPLES = 200
 DEFAULT_METHOD = "margin"
 SHOWN_FAILURES = 10
 
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "montecarlo", help="a gain set's step over a spread of perturbed plants (lockstep)",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--robot", metavar="FILE", help="robot description (with --joint)")
-    src.add_argument("--motor", metavar="PRESET", help="motor preset")
-    p.add_argument("--joint", metavar="N", help="with --robot: the joint's ID or name")
-    p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD,
-                   help=f"the design whose gains are run (default {DEFAULT_METHOD})")
-    p.add_argument("--type", choices=("P", "PI", "PID"), default="PID", help="controller (PID)")
-    p.add_argument("--pm", type=float, default=60.0, metavar="DEG",
-                   help="phase margin of the margin design (60)")
-    p.add_argument("--step", type=positive(float), default=200.0, metavar="COUNTS",
-                   help="the position step (default 200 counts)")
-    add_spread_options(p, DEFAULT_SAMPLES)
-    add_executor_options(p)
-    p.add_argument("--csv", metavar="FILE", help="write one row per sample to FILE")
-    p.add_argument("--report", metavar="DIR",
-                   help="write samples.csv, steps.png, histograms.png, montecarlo.md to DIR")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
-    return p
+OPTIONS = (
+    (("--robot",), {"metavar": "FILE", "help": "robot description (with --joint)"}),
+    (("--motor",), {"metavar": "PRESET", "help": "motor preset (instead of --robot)"}),
+    (("--joint",), {"metavar": "N", "help": "with --robot: the joint's ID or name"}),
+    (("--method",), {"choices": METHODS, "default": DEFAULT_METHOD,
+                     "help": f"the design whose gains are run (default {DEFAULT_METHOD})"}),
+    (("--type",), {"dest": "kind", "choices": ("P", "PI", "PID"), "default": "PID",
+                   "help": "controller (PID)"}),
+    (("--pm",), {"type": float, "default": 60.0, "metavar": "DEG",
+                 "help": "phase margin of the margin design (60)"}),
+    (("--step",), {"type": positive(float), "default": 200.0, "metavar": "COUNTS",
+                   "help": "the position step (default 200 counts)"}),
+    *spread_options(DEFAULT_SAMPLES),
+    *EXECUTOR_OPTIONS,
+    (("--csv",), {"metavar": "FILE", "type": Path, "help": "write one row per sample to FILE"}),
+)
 
 
-def _design(args):
+def _design(robot, motor, joint, method, kind, pm, step):
     """(source, its method result) as `hilbridge tune` designs it on the model."""
     from host.errors import UsageError
     from host.tuning import methods, session
 
-    if args.robot and args.joint is None:
+    if (robot is None) == (motor is None):
+        raise UsageError("plant: give one of --robot FILE (with --joint) or --motor PRESET")
+    if robot and joint is None:
         raise UsageError("plant: --robot needs --joint N (the joint's ID or name)")
-    if not 0 < args.pm < 90:
-        raise UsageError(f"--pm must be in (0, 90) deg, got {args.pm:g}")
-    src = session.plant_source(motor=args.motor, robot=args.robot, joint=args.joint)
+    if not 0 < pm < 90:
+        raise UsageError(f"--pm must be in (0, 90) deg, got {pm:g}")
+    src = session.plant_source(motor=motor, robot=robot, joint=joint)
     try:
-        (result,) = methods.run(src.g, [args.method],
-                                methods.TuneSpec(kind=args.type, pm_deg=args.pm),
-                                step_counts=args.step)
+        (result,) = methods.run(src.g, [method], methods.TuneSpec(kind=kind, pm_deg=pm),
+                                step_counts=step)
     except ValueError as exc:  # the predicted step of the design cannot be measured
-        raise UsageError(f"{args.method}: {exc}") from None
+        raise UsageError(f"{method}: {exc}") from None
     if result.pid is None:
-        raise UsageError(f"{args.method}: {result.error}")
+        raise UsageError(f"{method}: {result.error}")
     return src, result
 
 
@@ -110,34 +103,60 @@ def _tol(s) -> str:
     return tolerance_text(s.tolerance)
 
 
-def run(args) -> int:
+@dataclass
+class MonteCarloStudy:
+    """A Spread as `hilbridge study` reports it."""
+
+    spread: object
+    written: list[Path] = field(default_factory=list)
+
+    @property
+    def figures(self) -> dict:
+        return {"study": "montecarlo", **self.spread.as_dict()}
+
+    @property
+    def ok(self) -> bool:
+        s = self.spread
+        return not (s.failed or s.nominal_error or s.interrupted)
+
+    def lines(self) -> list[str]:
+        s = self.spread
+        out = _text(s).splitlines()
+        if s.interrupted:
+            out.append(f"interrupted: {len(s.results) + len(s.failed)} of {s.samples} samples "
+                       "ran (the figures are theirs)")
+        out += [f"error: sample {i}: {error}" for i, error in s.failed[:SHOWN_FAILURES]]
+        if len(s.failed) > SHOWN_FAILURES:
+            out.append(f"error: ... and {len(s.failed) - SHOWN_FAILURES} more failed samples")
+        if s.nominal_error:
+            out.append(f"error: the nominal drive: {s.nominal_error}")
+        out += [f"wrote {p}" for p in self.written]
+        return out
+
+    def write_report(self, directory: Path) -> list[Path]:
+        from host.studies import montecarlo
+
+        return montecarlo.write_report(self.spread, Path(directory))
+
+
+def run(*, robot: str | None = None, motor: str | None = None, joint: str | None = None,
+        method: str = DEFAULT_METHOD, kind: str = "PID", pm: float = 60.0, step: float = 200.0,
+        samples: int = DEFAULT_SAMPLES, tolerance: str | None = None, executor: str = "local",
+        seed: int = 0, csv: Path | None = None) -> MonteCarloStudy:
+    """The study as `hilbridge study montecarlo` runs it."""
     from host.cli.emulators import lockstep_emulator
     from host.studies import montecarlo
 
-    tolerance = montecarlo.parse_tolerance(args.tolerance)
-    src, design = _design(args)
+    tol = montecarlo.parse_tolerance(tolerance)
+    src, design = _design(robot, motor, joint, method, kind, pm, step)
     s = montecarlo.spread(
-        src.drive, design.pid, samples=args.samples, tolerance=tolerance,
-        t_end_s=float(design.response.t[-1]), emulator=lockstep_emulator, step_counts=args.step,
-        seed=args.seed, executor=args.executor, label=src.label)
-    written = []
-    if args.csv:
-        written.append(montecarlo.write_csv(s, Path(args.csv)))
-    if args.report:
-        written += montecarlo.write_report(s, Path(args.report))
-    if written:
-        print(f"wrote {', '.join(str(w) for w in written)}", file=sys.stderr)
-    print(json.dumps(s.as_dict()) if args.json else _text(s))
-    if s.interrupted:
-        print(f"hilbridge study montecarlo: interrupted: {len(s.results) + len(s.failed)} of "
-              f"{s.samples} samples ran", file=sys.stderr)
-        return 130
-    for i, error in s.failed[:SHOWN_FAILURES]:
-        print(f"hilbridge study montecarlo: error: sample {i}: {error}", file=sys.stderr)
-    if len(s.failed) > SHOWN_FAILURES:
-        print(f"hilbridge study montecarlo: ... and {len(s.failed) - SHOWN_FAILURES} more failed "
-              "samples", file=sys.stderr)
-    if s.nominal_error:
-        print(f"hilbridge study montecarlo: error: the nominal drive: {s.nominal_error}",
-              file=sys.stderr)
-    return 1 if s.failed or s.nominal_error else 0
+        src.drive, design.pid, samples=samples, tolerance=tol,
+        t_end_s=float(design.response.t[-1]), emulator=lockstep_emulator, step_counts=step,
+        seed=seed, executor=executor, label=src.label)
+    study = MonteCarloStudy(s)
+    if csv is not None:
+        study.written.append(montecarlo.write_csv(s, Path(csv)))
+    return study
+
+
+__all__ = ["OPTIONS", "MonteCarloStudy", "run"]

@@ -32,7 +32,12 @@ from typing import TYPE_CHECKING
 
 from host.cli.command import Command, json_text
 from host.cli.options import add_link_options, reply_timeout_s
-from host.cli.study_options import DEFAULT_SAMPLES_ROBUST, add_executor_options, add_spread_options
+from host.cli.study_options import (
+    DEFAULT_SAMPLES_ROBUST,
+    EXECUTOR_OPTIONS,
+    add_options,
+    spread_options,
+)
 from host.errors import UsageError
 from host.tuning import ALL_METHODS, METHODS
 
@@ -314,8 +319,7 @@ class Tune(Command):
         rob.add_argument("--robust", action="store_true",
                          help="pick the design that holds across the spread, its worst case "
                               "stated (lockstep firmware)")
-        add_spread_options(rob, DEFAULT_SAMPLES_ROBUST)
-        add_executor_options(rob)
+        add_options(rob, spread_options(DEFAULT_SAMPLES_ROBUST) + EXECUTOR_OPTIONS)
 
     def run(self, args) -> int:
         return _tune(args)

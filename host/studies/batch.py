@@ -25,8 +25,8 @@ What a user relies on:
 - SIGINT (Ctrl-C) stops the batch cleanly: the cases not started are cancelled, the ones running
   finish and are kept (pool workers ignore SIGINT, so only the caller sees it), and the result
   says how far it got (BatchResult.interrupted, .not_run, summary()).
-- A progress bar on stderr (tqdm) once a batch has run for PROGRESS_DELAY_S, when stderr is a
-  terminal.
+- A progress bar on stderr (tqdm, the studies extra; none without it) once a batch has run for
+  PROGRESS_DELAY_S, when stderr is a terminal.
 
 Cases and the case function travel to the workers by pickle (the process pool) or cloudpickle
 (Dask): a module-level function or a functools.partial of one, and dataclass cases. A cheap case
@@ -283,7 +283,10 @@ def even_chunks(n_cases: int, workers: int) -> int:
 def _progress(total: int, label: str, show: bool | None):
     if show is False or total == 0:
         return None
-    from tqdm import tqdm
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the studies extra: the batch runs the same without its bar
+        return None
 
     return tqdm(total=total, unit="case", desc=label, file=sys.stderr, leave=False,
                 delay=PROGRESS_DELAY_S, disable=None if show is None else False)

@@ -28,8 +28,9 @@ extraction lost) are chosen in BeesParameters below; docs/studies.md says why.
 
 Everything random is drawn here, in the calling process, from one numpy Generator seeded by
 `seed`; the batch only evaluates. So the same seed gives the same search on any executor. A
-candidate whose evaluation raises, or returns a non-finite value, counts as +inf (it can never be
-selected); the result counts them and keeps the first error.
+candidate whose evaluation raises, or returns NaN or -inf, counts as +inf (it can never be
+selected); the result counts them and keeps the first error. +inf itself is a value (a run that
+went unstable), not a failure.
 """
 
 from __future__ import annotations
@@ -93,9 +94,10 @@ class Candidate:
 
 
 def evaluate(fn, candidate: Candidate) -> float:
-    """fn(x), refused when it is not a finite number (the search would rank it)."""
+    """fn(x): a number or +inf (worse than any, e.g. an unstable run); refused when NaN or -inf
+    (the search could not rank it)."""
     f = float(fn(candidate.x))
-    if not math.isfinite(f):
+    if math.isnan(f) or f == -math.inf:
         raise ValueError(f"the objective returned {f} at x = {candidate.x.tolist()}")
     return f
 
@@ -126,7 +128,7 @@ class OptimiseResult:
 
     def as_dict(self) -> dict:
         out = {
-            "best_objective": self.f_best if math.isfinite(self.f_best) else None,  # strict JSON
+            "best_objective": self.f_best,
             "best_x": None if self.x_best is None else self.x_best.tolist(),
             "evaluations": self.evaluations,
             "wall_s": self.wall_s,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -266,16 +267,26 @@ def objective(k: float, b: float, i: float, trajectory_fn: str | Callable = "sin
     the 12-point path, host/studies/paths.py) along `trajectory_fn` with gains k (N/m), b
     (N s/m), i (N/(m s)); `diverged` (default inf) for a run that went unstable. options go to
     the controller (ImpedanceController: friction_share, ...). The plant, the samples of the
-    path and the start are made once per (robot, rate, trajectory, path); a point the arm
-    cannot reach is refused (host.arm.ik.Unreachable, with its distance)."""
+    path and the start are made once per (robot, rate, trajectory, path), the controller once
+    per (robot, rate, options) and thread, its gains set for each call (its Current Limits
+    from the arm's gravity loads: a third of a call's time made anew); a point the arm cannot
+    reach is refused (host.arm.ik.Unreachable, with its distance)."""
     loop = _loop(robot, float(rate_hz))
-    controller = loop.controller(Gains(k, b, i), **options)
-    try:
-        run = loop.run(controller, _desired(trajectory_fn, path, float(rate_hz), robot),
-                       log=False)
-    finally:
-        controller.close()
+    controller = _controller(loop, tuple(sorted(options.items())))
+    controller.set_gains(Gains(k, b, i))
+    run = loop.run(controller, _desired(trajectory_fn, path, float(rate_hz), robot), log=False)
     return diverged if run.diverged else run.objective_m2_s
+
+
+_controllers = threading.local()  # a controller is C state: one per thread
+
+
+def _controller(loop: ModelLoop, options: tuple) -> ImpedanceController:
+    cache = _controllers.__dict__.setdefault("by_key", {})
+    key = (loop.robot, loop.rate_hz, options)
+    if key not in cache:
+        cache[key] = loop.controller(Gains(0.0, 0.0, 0.0), **dict(options))
+    return cache[key]
 
 
 def check_run(run: ModelRun, gains: Gains) -> ModelRun:

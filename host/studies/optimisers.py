@@ -44,13 +44,15 @@ class _Mapper:
 
 def differential_evolution(problem: Problem, budget: int, seed: int | None, pool: batch.Pool,
                            progress: bool | None = False) -> OptimiseResult:
-    """scipy's DE (best1bin, popsize 15, its defaults otherwise) within `budget` evaluations."""
+    """scipy's DE (best1bin, popsize 15, its defaults otherwise) within `budget` evaluations;
+    not run (OptimiseResult.error) when that is less than two generations."""
     from scipy.optimize import differential_evolution as de
 
     generations = budget // (DE_POPSIZE * problem.dim) - 1
     if generations < 1:
-        raise ValueError(f"a budget of {budget} is less than two DE generations of "
-                         f"{DE_POPSIZE * problem.dim}")
+        return OptimiseResult("differential_evolution", None, math.inf, 0, 0.0,
+                              error=f"not run: a budget of {budget} is less than two "
+                                    f"generations of {DE_POPSIZE * problem.dim}")
     ev = BatchEvaluator(problem, pool, progress)
     t0 = time.perf_counter()
     de(problem.fn, list(zip(problem.lower, problem.upper, strict=True)), maxiter=generations,
@@ -120,28 +122,30 @@ def compare(problem: Problem, budget: int, seed: int | None = 0,
 PLOT_FLOOR = 1e-12  # the convergence plot's log axis stops here (an exact 0 has no log)
 
 
-def convergence_figure(runs: list[OptimiseResult], problem: Problem, path):
-    """Best objective so far against evaluations, one line per optimiser (seed 001 Fig. 5's
-    convergence graph), on a log axis floored at PLOT_FLOOR; the objective must be >= 0 there
-    (every test function's minimum is 0), else the axis is linear."""
+def convergence_figure(entries: list[tuple[Problem, list[OptimiseResult]]], path):
+    """Best objective so far against evaluations, one line per optimiser and one panel per
+    problem (seed 001 Fig. 5's convergence graph: a panel per trajectory function), on a log axis
+    floored at PLOT_FLOOR where the objective is >= 0 (every problem here: a test function's
+    minimum is 0, eq. 20 is an integral of squares), else a linear one."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curves = [(r, *np.array(r.history, dtype=float).T) for r in runs if r.history]
-    log = all(np.all(f[np.isfinite(f)] >= 0) for _, _, f in curves)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for r, n, f in curves:
-        ax.step(n, np.maximum(f, PLOT_FLOOR) if log else f, where="post",
-                label=f"{r.name} (best {r.f_best:.3g})")
-    if log:
-        ax.set_yscale("log")
-    ax.set_xlabel("evaluations")
-    ax.set_ylabel("best objective so far" + (f" (floor {PLOT_FLOOR:g})" if log else ""))
-    ax.set_title(f"{problem.name}, {problem.dim} variables")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    fig, axes = plt.subplots(1, len(entries), figsize=(6.2 * len(entries), 4.2), squeeze=False)
+    for ax, (problem, runs) in zip(axes[0], entries, strict=True):
+        curves = [(r, *np.array(r.history, dtype=float).T) for r in runs if r.history]
+        log = all(np.all(f[np.isfinite(f)] >= 0) for _, _, f in curves)
+        for r, n, f in curves:
+            ax.step(n, np.maximum(f, PLOT_FLOOR) if log else f, where="post",
+                    label=f"{r.name} (best {r.f_best:.4g})")
+        if log:
+            ax.set_yscale("log")
+        ax.set_xlabel("evaluations")
+        ax.set_ylabel("best objective so far" + (f" (floor {PLOT_FLOOR:g})" if log else ""))
+        ax.set_title(f"{problem.name}, {problem.dim} variables")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

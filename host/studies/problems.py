@@ -8,10 +8,9 @@
 Standard test functions of the optimisation literature, among those Pham & Castellani benchmark
 the Bees Algorithm on (Proc. IMechE C 223 (2009) 2919-2938): sphere, Rosenbrock
 (scipy.optimize.rosen) and Rastrigin, on their usual boxes. Seed 001's problem, objective(k, b, i)
-of eq. 20 over the 12-point path for each trajectory function (eq. 16-18), plugs in the same way:
-a factory that takes the dimension (3, fixed) and returns a Problem whose fn is a module-level
-function or a functools.partial of one (the batch runner sends it to worker processes by pickle),
-added to PROBLEMS.
+of eq. 20 over the 12-point path for each trajectory function (eq. 16-18), is a Problem too
+(host.studies.seed001): its fn, like these, a module-level function or a functools.partial of one,
+which the batch runner sends to worker processes by pickle.
 """
 
 from __future__ import annotations
@@ -35,6 +34,11 @@ class Problem:
     upper: np.ndarray
     f_min: float | None = None
     x_min: np.ndarray | None = None
+    variables: tuple[str, ...] = ()  # their names (default x1..xn)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.variables or tuple(f"x{j + 1}" for j in range(self.dim))
 
     @property
     def dim(self) -> int:
