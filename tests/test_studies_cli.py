@@ -83,7 +83,7 @@ def test_energy_study_table_plots_and_a_case_over_the_wire(tmp_path, capsys):
     objective 2 %, mechanical 0.4 %, electrical 5 %; the firmware's current loop and the
     arm's sag while the axes enter Current mode are what the model does not have)."""
     status = study(["energy", "--wire", "sinusoidal", "--wire-segments", "1", "--executor",
-                    "local:2", "--json", "--csv", str(tmp_path / "e.csv"),
+                    "serial", "--json", "--csv", str(tmp_path / "e.csv"),
                     "--report", str(tmp_path / "rep")])
     assert status == 0
     out = json.loads(capsys.readouterr().out)
