@@ -1,9 +1,10 @@
 """Build the host build of firmware/ and the C plant into one extension, sim_device._native, the
-numerical IK solver into host._ik and the host's controllers (impedance) into host._control.
+numerical IK solver into host._ik, the host's controllers (impedance) into host._control, and the
+host's Dynamixel codec into host._codec.
 
-Both are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at run
-time); sim_device/native.py loads _native's C entry points with ctypes from the module's own file,
-host/arm/ik.py calls host._ik's functions directly.
+All four are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at
+run time); sim_device/native.py loads _native's C entry points with ctypes from the module's own
+file, host/arm/ik.py calls host._ik's functions directly, host/dynamixel/protocol.py host._codec's.
 """
 
 from glob import glob
@@ -40,7 +41,19 @@ ik = Extension(
     extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",
                         "-Wall", "-Wextra", "-Werror"],
     extra_link_args=["-O3", "-flto=auto"],
-    depends=sorted(glob("host/csrc/*.h") + glob("motor_models/csrc/*.h")),
+    depends=sorted(glob("host/csrc/ik*.h") + glob("motor_models/csrc/*.h")),
+)
+
+# host._codec: Dynamixel 2.0 packets for the host (host/csrc/dxl_codec*.c), with the firmware's own
+# CRC compiled in (firmware/core/crc16.c): one CRC for the board and the host, same flags.
+codec = Extension(
+    "host._codec",
+    sources=sorted(glob("host/csrc/dxl_codec*.c")) + ["firmware/core/crc16.c"],
+    include_dirs=["host/csrc", "firmware/core"],
+    extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",
+                        "-Wall", "-Wextra", "-Werror"],
+    extra_link_args=["-O3", "-flto=auto"],
+    depends=sorted(glob("host/csrc/dxl_codec*.h")) + ["firmware/core/crc16.h"],
 )
 
 # host._control: the impedance controller's step (host/csrc/impedance.c; host/arm/impedance.py
@@ -56,4 +69,4 @@ control = Extension(
     depends=sorted(glob("host/csrc/*.h") + glob("motor_models/csrc/*.h")),
 )
 
-setup(ext_modules=[native, ik, control])
+setup(ext_modules=[native, ik, control, codec])

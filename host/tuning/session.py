@@ -25,7 +25,8 @@ from host.tuning import METHODS
 @dataclass
 class PlantSource:
     """A plant to tune: the loop plant, a label, the drives an emulator needs (None for a bare
-    transfer function), the Dynamixel ID to tune and its drive (None for a transfer function)."""
+    transfer function), the Dynamixel ID to tune and the drive of that joint (None for a
+    transfer function: what tune(robust=...) perturbs)."""
 
     g: object
     label: str
@@ -126,6 +127,7 @@ class Outcome:
     results: list
     measured: bool  # the experiments ran on a device
     report_paths: list[Path] = field(default_factory=list)
+    robust: object | None = None  # host.studies.montecarlo.RobustPick, with tune(robust=...)
 
     @property
     def failed(self) -> list:
@@ -134,12 +136,15 @@ class Outcome:
 
     def as_dict(self) -> dict:
         """The CLI's --json."""
-        return {
+        out = {
             "plant": self.plant,
             "device": self.device,
             "step_counts": self.step_counts,
             "methods": [r.as_dict() for r in self.results],
         }
+        if self.robust is not None:
+            out["robust"] = self.robust.as_dict()
+        return out
 
 
 def with_seed_choice(spec, drive):
@@ -164,6 +169,7 @@ def tune(
     device_label: str | None = None,
     emulator: Callable | None = None,
     report_dir: str | Path | None = None,
+    robust=None,
 ) -> Outcome:
     """Design by each method, check each design on the sampled loop, predict its step and, on a
     device, measure it (host.tuning.methods.run); with report_dir, write the report there
@@ -173,12 +179,19 @@ def tune(
     drives -> context manager yielding a Device on emulated firmware, opened on source.drives for
     the session (and, in the report, for the seed's gains); neither: the model's experiments and
     predictions only. spec: a host.tuning.methods.TuneSpec (default TuneSpec()). ValueError when a
-    specification cannot be met by any design."""
+    specification cannot be met by any design.
+
+    robust: a host.studies.montecarlo.RobustSpec: each design is also run on the lockstep
+    firmware against plants perturbed within its tolerance (a Monte Carlo over source.drive),
+    and Outcome.robust picks the design that holds across that spread, its worst case stated."""
     from host.tuning import methods as tune_methods
 
     spec = with_seed_choice(tune_methods.TuneSpec() if spec is None else spec, source.drive)
     if emulator is not None and source.drives is None:
         raise UsageError("an emulator needs the plant's drives (a transfer function has none)")
+    if robust is not None and source.drive is None:
+        raise UsageError("robust: a spread of plants needs the joint's drive (a transfer "
+                         "function has none)")
     with contextlib.ExitStack() as stack:
         if emulator is not None:
             device = stack.enter_context(emulator(source.drives))
@@ -204,6 +217,11 @@ def tune(
             measure=device is not None,
         )
         outcome = Outcome(source.label, label, step_counts, results, measured=device is not None)
+        if robust is not None:
+            from host.studies import montecarlo
+
+            outcome.robust = montecarlo.robust_check(source.drive, results, robust, step_counts,
+                                                     source.label)
         if report_dir is not None:
             from host.tuning import report
 
