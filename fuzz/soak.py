@@ -36,6 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from host.control_table import BY_ADDRESS  # noqa: E402
 from host.dynamixel.protocol import (  # noqa: E402
     BROADCAST_ID,
     PING,
@@ -61,7 +62,7 @@ CYCLE_S = 0.010
 REPLY_TIMEOUT_S = {"native": 0.005, "avr": 0.030}
 AMPLITUDE_COUNTS = 3000
 LIMIT_COUNTS = 5000
-CT_SIZE = 147
+CT_SIZE = max(i.address + i.size for i in BY_ADDRESS.values())  # the end of control_table.def
 
 
 @dataclass
