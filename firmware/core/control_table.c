@@ -125,7 +125,9 @@ typedef struct {
 static uint8_t view_byte(const ct_view_t *v, uint16_t a)
 {
     uint16_t off = (uint16_t)(a - v->addr); /* wraps to >= len below addr */
-    return off < v->len ? v->data[off] : ct_read_byte(v->t, a);
+    if (off < v->len)
+        return v->data[off];
+    return a < CT_SIZE ? v->t->image[a] : ct_read_byte(v->t, a); /* the image: no call */
 }
 
 static int32_t item_value(const ct_view_t *v, const ct_item_t *it)
