@@ -95,7 +95,7 @@ _INTERRUPTED = """
 import sys, time
 from host.studies.batch import run_batch
 print("started", flush=True)
-out = run_batch(time.sleep, [0.25] * 40, "local:2")
+out = run_batch(time.sleep, [0.5] * 40, "local:2")
 print(out.interrupted, len(out.results), out.not_run, flush=True)
 print(out.summary(), flush=True)
 """
@@ -105,7 +105,8 @@ def test_sigint_stops_the_batch_cleanly_and_says_how_far_it_got():
     proc = subprocess.Popen([sys.executable, "-c", _INTERRUPTED], cwd=ROOT, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout.readline().strip() == "started"
-    time.sleep(1.5)  # the pool has started and run a few cases (40 x 0.25 s need 5 s)
+    time.sleep(1.5)  # the pool has started and run a few cases (40 x 0.5 s need 10 s: a
+    # loaded machine that delays this process by seconds still signals mid-batch)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
