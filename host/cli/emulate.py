@@ -185,6 +185,11 @@ def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
         board.close()
 
 
+# the CAN tap shares the interpreter with the CAN hub: it takes its frames in batches
+# (host.wire.trace.CanTap)
+TRACE_CAN_BATCH_S = 0.02
+
+
 def _start_trace(path: str, port: str, can_bus):
     """A recording proxy in front of the emulator's pty (and a tap on its CAN bus) writing the
     trace at path; (the recorder, the proxy's pty)."""
@@ -198,7 +203,7 @@ def _start_trace(path: str, port: str, can_bus):
         channel = f"hilbridge-trace-{os.getpid()}"
         can_bus.join_virtual(channel)
         tap_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        recorder.watch_can(tap_bus, own=True)
+        recorder.watch_can(tap_bus, own=True, batch_s=TRACE_CAN_BATCH_S)
     return recorder, proxy_port
 
 

@@ -68,6 +68,7 @@ class CanDecoder:
         self._maps: dict[tuple[int, str, int], dict[int, int]] = {}  # (node, kind, n) -> subs
         self._downloads: dict[int, tuple[int, int, bytes]] = {}  # node -> awaiting confirm
         self._item_of: dict[tuple[int, int], str] | None = None
+        self._names: dict[tuple[int, int], str | None] = {}
 
     @property
     def od(self):
@@ -89,11 +90,13 @@ class CanDecoder:
         return obj if sub == 0 else None
 
     def object_name(self, index: int, sub: int) -> str | None:
-        var = self._var(index, sub)
-        if var is None:
-            return None
-        parent = self.od[index]
-        return var.name if var is parent else f"{parent.name}: {var.name}"
+        key = (index, sub)
+        if key not in self._names:
+            var = self._var(index, sub)
+            parent = None if var is None else self.od[index]
+            self._names[key] = (None if var is None else
+                                var.name if var is parent else f"{parent.name}: {var.name}")
+        return self._names[key]
 
     def item_name(self, index: int, sub: int) -> str | None:
         """The control-table item an object stands for, when exactly one does (the host's

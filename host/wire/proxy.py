@@ -112,12 +112,18 @@ class PtyProxy:
                 ready, writable, _ = select.select([self._master, self._dev, self._wake_r],
                                                    writers, [], _IDLE_POLL_S)
                 now = time.monotonic()
+                # bytes first go on, then the tap sees them: decoding adds no latency
+                seen = []
                 if self._master in ready:
-                    self._pass(self._master, "tx", to_dev, now)
+                    seen.append(("tx", self._pass(self._master, to_dev)))
                 if self._dev in ready:
-                    self._pass(self._dev, "rx", to_pty, now)
+                    seen.append(("rx", self._pass(self._dev, to_pty)))
                 self._flush(self._dev, to_dev)
                 self._flush(self._master, to_pty)
+                if self.tap is not None:
+                    for direction, data in seen:
+                        if data:
+                            self.tap.feed(direction, data, now)
                 if len(to_pty) > PTY_BACKLOG_MAX:
                     excess = len(to_pty) - PTY_BACKLOG_MAX
                     del to_pty[:excess]
@@ -127,20 +133,20 @@ class PtyProxy:
         except OSError as exc:
             self.error = f"{self.device}: {exc.strerror or exc}"
 
-    def _pass(self, fd: int, direction: str, out: bytearray, now: float) -> None:
+    def _pass(self, fd: int, out: bytearray) -> bytes:
+        """What fd has, queued on out for the other side (returned, for the tap)."""
         try:
             data = os.read(fd, _CHUNK)
         except BlockingIOError:
-            return
+            return b""
         except OSError as exc:
             if fd == self._master and exc.errno == errno.EIO:
-                return  # cannot happen while the slave is held open; never fatal
+                return b""  # cannot happen while the slave is held open; never fatal
             raise
         if not data:
             raise OSError(errno.ENODEV, "the device closed")
-        if self.tap is not None:
-            self.tap.feed(direction, data, now)
         out += data
+        return data
 
     @staticmethod
     def _flush(fd: int, out: bytearray) -> None:
@@ -189,11 +195,12 @@ class RecordingProxy:
             self.stop()
             raise
 
-    def watch_can(self, bus, own: bool = False) -> None:
-        """Record the frames python-can `bus` receives; own: stop() shuts the bus down."""
+    def watch_can(self, bus, own: bool = False, batch_s: float = 0.0) -> None:
+        """Record the frames python-can `bus` receives; own: stop() shuts the bus down;
+        batch_s: host.wire.trace.CanTap's."""
         from host.wire.trace import CanTap
 
-        tap = CanTap(self.sinks, t0=self.t0)
+        tap = CanTap(self.sinks, t0=self.t0, batch_s=batch_s)
         tap.watch(bus)
         self._can.append((tap, bus if own else None))
 

@@ -33,6 +33,11 @@ TRACE_VERSION = 1
 # this long: twice the firmware's DXL_RX_TIMEOUT_MS, so the tap never cuts what the device took.
 IDLE_S = 0.02
 DIRECTIONS = ("tx", "rx", "can")
+# a CAN frame's own timestamp is trusted when it is at most this old on arrival at the tap
+ARRIVAL_SKEW_MAX_S = 1.0
+# one encoder for every line: json.dumps with separators= builds a new one per call, and a tap
+# in the emulator writes a line per packet and frame
+_ENCODER = json.JSONEncoder(separators=(",", ":"))
 
 
 class TraceError(HilbridgeError):
@@ -49,8 +54,8 @@ class Entry:
     decoded: dict
 
     def to_json(self) -> str:
-        return json.dumps({"t": round(self.t, 6), "dir": self.dir, "hex": self.data.hex(" "),
-                           "decoded": self.decoded}, separators=(",", ":"))
+        return _ENCODER.encode({"t": round(self.t, 6), "dir": self.dir,
+                                "hex": self.data.hex(" "), "decoded": self.decoded})
 
     @classmethod
     def from_json(cls, obj: dict) -> Entry:
@@ -239,13 +244,24 @@ class SerialTap:
 
 class CanTap:
     """CAN frames -> trace entries ("can"), handed to every sink; watch(bus) follows a
-    python-can bus in a thread until stop()."""
+    python-can bus in a thread until stop(). A frame's time is its arrival (the Message's
+    timestamp: python-can's, or the socketcand server's), not when the tap got to it.
+
+    batch_s > 0: the thread wakes that often and takes what has come, rather than once a frame
+    -- for a tap inside the emulator, whose CAN hub shares the interpreter: a thread woken per
+    frame holds the GIL the hub needs next, and on a loaded machine is preempted holding it
+    (a socketcand SDO round trip of `hilbridge emulate --can --trace` went from 0.3 ms to 5-12
+    ms median with a per-frame tap)."""
 
     def __init__(self, sinks: Iterable[Sink], t0: float | None = None,
-                 clock: Callable[[], float] = time.monotonic, eds=None) -> None:
+                 clock: Callable[[], float] = time.monotonic, eds=None,
+                 batch_s: float = 0.0) -> None:
         self.sinks = list(sinks)
         self.clock = clock
         self.t0 = clock() if t0 is None else t0
+        self.batch_s = batch_s
+        # a wall-clock timestamp on the tap's clock (time.monotonic: the default)
+        self._wall_offset = time.time() - time.monotonic() if clock is time.monotonic else None
         self.decoder = wcan.CanDecoder(eds)
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -259,8 +275,15 @@ class CanTap:
 
     def feed_message(self, msg) -> None:
         """A python-can Message (error frames are skipped: no CANopen in them)."""
-        if not msg.is_error_frame:
-            self.feed(msg.arbitration_id, bytes(msg.data), msg.is_remote_frame)
+        if msg.is_error_frame:
+            return
+        now = self.clock()
+        if msg.timestamp and self._wall_offset is not None:
+            arrived = msg.timestamp - self._wall_offset
+            # some interfaces stamp frames on their own clock (time since boot): then the tap's
+            if abs(now - arrived) <= ARRIVAL_SKEW_MAX_S:
+                now = min(arrived, now)  # never later than the tap saw it
+        self.feed(msg.arbitration_id, bytes(msg.data), msg.is_remote_frame, now)
 
     def watch(self, bus) -> None:
         t = threading.Thread(target=self._loop, args=(bus,), daemon=True,
@@ -274,7 +297,7 @@ class CanTap:
         while True:
             stopping = self._stop.is_set()  # then only what has arrived already
             try:
-                msg = bus.recv(timeout=0 if stopping else 0.05)
+                msg = bus.recv(timeout=0 if stopping or self.batch_s else 0.05)
             except (can.CanError, OSError) as exc:
                 self.error = f"{bus.channel_info}: {exc}"
                 return
@@ -282,6 +305,8 @@ class CanTap:
                 self.feed_message(msg)
             elif stopping:
                 return
+            elif self.batch_s:
+                self._stop.wait(self.batch_s)
 
     @property
     def running(self) -> bool:
