@@ -10,6 +10,8 @@
  *   0x280 + n TPDO2 out (statusword 0x6041, velocity actual 0x606C; not valid by default)
  *   0x200 + n RPDO1 in  (controlword 0x6040, target position 0x607A)
  *   0x300 + n RPDO2 in  (controlword 0x6040, target velocity 0x60FF; not valid by default)
+ *   0x380 + n TPDO3 out (statusword 0x6041, torque actual 0x6077; not valid by default)
+ *   0x400 + n RPDO3 in  (controlword 0x6040, target torque 0x6071; not valid by default)
  *   0x580 + n SDO response out       0x600 + n SDO request in
  *   0x700 + n heartbeat out (0x00 boot-up, 0x04 stopped, 0x05 operational, 0x7F pre-operational)
  *   0x700 + p heartbeat in from the producers 0x1016 watches
@@ -29,7 +31,9 @@
  *   0x06070010 data length does not match     0x06090011 sub-index does not exist
  *   0x06040043 a 0x1016 entry watching a node-ID another used entry watches
  *   0x06090030 value outside the object's range (incl. a target position outside 0x607D, a mode
- *              not in 0x6502, a reserved transmission type, changing a valid PDO's COB-ID)
+ *              not in 0x6502, a reserved transmission type, changing a valid PDO's COB-ID,
+ *              a valid PDO on a CAN-ID CiA 301 restricts: 0x000..0x07F, 0x101..0x180,
+ *              0x581..0x5FF, 0x601..0x67F, 0x6E0..0x6FF, 0x701..0x7FF)
  *   0x08000022 not possible in the present device state (a control table EEPROM item such as
  *              0x607D while the drive is enabled, as the Dynamixel side's Access Error)
  * No object is write-only, so 0x06010001 is never sent.
@@ -70,6 +74,8 @@
 #define CO_COB_RPDO1 0x200u
 #define CO_COB_TPDO2 0x280u
 #define CO_COB_RPDO2 0x300u
+#define CO_COB_TPDO3 0x380u
+#define CO_COB_RPDO3 0x400u
 #define CO_COB_SDO_TX 0x580u
 #define CO_COB_SDO_RX 0x600u
 #define CO_COB_HEARTBEAT 0x700u
@@ -96,8 +102,8 @@
 #define CO_SDO_ABORT_RANGE 0x06090030u
 #define CO_SDO_ABORT_STATE 0x08000022u
 
-#define CO_N_RPDO 2u
-#define CO_N_TPDO 2u
+#define CO_N_RPDO 3u
+#define CO_N_TPDO 3u
 #define CO_N_HB_CONSUMERS OD_N_HEARTBEAT_CONSUMERS
 
 /* Object table flags (object_dictionary.def FLAGS column). */

@@ -120,6 +120,10 @@ void pid_set_gains(pid_ctrl_t *p, float kp, float ki, float kd);
 /* Change the output clamp and the integrator clamp (output units) while running; I is brought
  * into the new clamp. */
 void pid_set_limits(pid_ctrl_t *p, float out_min, float out_max, float i_min, float i_max);
+/* The output clamp and the integrator clamp at once, Q16 (out_min <= out_max): integer work
+ * only, for a clamp that follows a signal on every tick (axis.c: the current loop's, shifted by
+ * the feed-forward added to its output; the cascade's current clamp, |Goal Current|). */
+void pid_clamp_q16(pid_ctrl_t *p, int32_t out_min, int32_t out_max);
 /* Change the derivative filter time constant (s). */
 void pid_set_filter(pid_ctrl_t *p, float tf_s);
 /* Bumpless transfer: y[k-1] := measurement, D := 0, I := output (Q16, clamped).  The caller takes
@@ -130,6 +134,13 @@ void pid_reset(pid_ctrl_t *p, int32_t measurement, int32_t output);
 void pid_shift(pid_ctrl_t *p, int32_t shift);
 /* One control step; returns u[k] in [out_min, out_max], Q16. */
 int32_t pid_update(pid_ctrl_t *p, int32_t setpoint, int32_t measurement, float dt_s);
+/* pid_update for a loop whose integral term carries it (little or no Kp, axis.c's current
+ * loop): where conditional integration holds the integrator because this step, Ki*dt*e, would
+ * carry the output past its clamp, the integrator goes as far as the clamp instead.  pid_update
+ * would hold the output where it is, short of the clamp, for as long as e stays: with Kp = 0 an
+ * error whose one step is beyond the range (a goal current beyond what the PWM limit can drive)
+ * would never move the output at all. */
+int32_t pid_update_to_clamp(pid_ctrl_t *p, int32_t setpoint, int32_t measurement, float dt_s);
 /* A coefficient from its value in output LSB per input LSB (>= 0; m saturates at 2^15 - 1
  * with s = PID_COEF_S_MIN). */
 pid_coef_t pid_coef(float value);
