@@ -20,7 +20,7 @@ PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
 # other once it is there. Delete an entry when its page lands.
 PENDING_PAGES = frozenset(
     ROOT / "docs" / name
-    for name in ("robustness.md", "dualarm.md", "testing.md")
+    for name in ("robustness.md", "dualarm.md")
 )
 
 ROW = re.compile(
