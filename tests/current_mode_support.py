@@ -18,6 +18,7 @@ import control
 import numpy as np
 from dxl_wire import write
 
+from host.tuning import current
 from motor_models.dc_motor import Drive
 from motor_models.lti import motor_ss
 
@@ -41,24 +42,18 @@ def put(board, addr: int, value: int, size: int, dxl_id: int = 1) -> None:
 
 
 def bemf_gain_item(drive: Drive) -> int:
-    """Back-EMF Gain (96) for drive: Kff = Ke / (counts per rad) * 885 / V_supply PWM s/count."""
-    m = drive.motor
-    counts_per_rad = drive.encoder.counts_per_rev / (2 * np.pi)
-    return round(m.Ke_V_s_per_rad / counts_per_rad * PWM_MAX / m.V_supply_V / KFF_PER_ITEM)
+    """Back-EMF Gain (96) for drive, as `hilbridge tune --loop current` designs it
+    (host.tuning.current.bemf_gain: Kff = Ke / (counts per rad) * 885 / V_supply)."""
+    return current.design_current(drive).items()["BACK_EMF_GAIN"]
 
 
 def current_pi_items(drive: Drive, pole: float = 0.5) -> tuple[int, int]:
-    """(Current I Gain, Current P Gain) items for drive: the PI's zero cancels the electrical
-    pole of the tick-sampled plant, a = exp(-T R/L), and the loop's one pole is `pole`:
-        i[k+1] = a i[k] + (1 - a) g u[k]     g = V_supply / 885 / R (mA per PWM)
-        Kp + Ki*T = (1 - pole) / ((1 - a) g),   Kp = a (Kp + Ki*T)
-    (the back-EMF, slow against the tick, is the integrator's and the feed-forward's). For the
-    seed 004 motor (L/R = 37 us: a = 2e-12) it is the factory I gain, 1047, and no P."""
-    m = drive.motor
-    a = np.exp(-TICK_S * m.R_ohm / m.L_H)
-    g = m.V_supply_V / PWM_MAX / m.R_ohm * 1000.0
-    total = (1.0 - pole) / ((1.0 - a) * g)
-    return round((1.0 - a) * total / TICK_S / KI_PER_ITEM), round(a * total / KP_PER_ITEM)
+    """(Current I Gain, Current P Gain) items for drive by the host's design rule
+    (host.tuning.current.design_current: the PI's zero cancels the tick-sampled electrical pole
+    a = exp(-T R/L), the loop's one pole at `pole`). For the seed 004 motor (L/R = 37 us) it is
+    the factory I gain, 1047, and no P."""
+    items = current.design_current(drive, pole).items()
+    return items["CURRENT_I_GAIN"], items["CURRENT_P_GAIN"]
 
 
 def predict_current_step(drive: Drive, goal_mA: int, ticks: int, *, ki_item: int,

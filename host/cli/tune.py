@@ -33,13 +33,14 @@ if TYPE_CHECKING:
 # them import them, so every other command starts fast.
 
 DEFAULT_STEP_COUNTS = 200
+DEFAULT_PM_DEG = 60.0  # the position loop's; --loop current's velocity loop: 45 (tuning.current)
+DEFAULT_CURRENT_STEP_MA = 300
 
 
 def _spec(args) -> tune_methods.TuneSpec:
     from host.tuning import methods as tune_methods  # noqa: F811 (imported here at run time)
 
-    if not 0 < args.pm < 90:
-        raise UsageError(f"--pm must be in (0, 90) deg, got {args.pm:g}")
+    pm = _pm(args, DEFAULT_PM_DEG)
     if not 0 < args.overshoot < 100:
         raise UsageError(f"--overshoot must be in (0, 100) %, got {args.overshoot:g}")
     if args.settling is not None and not args.settling > 0:
@@ -52,7 +53,7 @@ def _spec(args) -> tune_methods.TuneSpec:
             raise UsageError(f"{name} must be > 0, got {value:g}")
     return tune_methods.TuneSpec(
         kind=args.type,
-        pm_deg=args.pm,
+        pm_deg=pm,
         wc=args.wc,
         overshoot_pct=args.overshoot,
         settling_s=args.settling,
@@ -60,6 +61,13 @@ def _spec(args) -> tune_methods.TuneSpec:
         match_wn_rad_s=args.match_wn,
         match_zeta=1.0 if args.match_zeta is None else args.match_zeta,
     )
+
+
+def _pm(args, default: float) -> float:
+    pm = default if args.pm is None else args.pm
+    if not 0 < pm < 90:
+        raise UsageError(f"--pm must be in (0, 90) deg, got {pm:g}")
+    return pm
 
 
 def _methods(text: str) -> list[str]:
@@ -111,6 +119,91 @@ def table_text(results) -> str:
     return "\n".join(lines)
 
 
+def _device(args, src, stack):
+    """(device, emulator factory, label) that --emulate / --port ask for (None, None: model)."""
+    if args.emulate:
+        if src.drives is None:
+            raise UsageError(
+                "--emulate needs a motor preset or a robot joint with motors on IDs 1..N "
+                "(a transfer function has no emulator)"
+            )
+        from host.cli.emulators import lockstep_emulator
+
+        return None, lockstep_emulator, "emulator (lockstep)"
+    if args.port:
+        from host.connect import connect
+
+        device = stack.enter_context(
+            connect(
+                args.port,
+                face="dynamixel",
+                robot=None,
+                ids=[src.dxl_id],
+                timeout_s=reply_timeout_s(args),
+                baudrate=args.baud,
+            )
+        )
+        return device, None, f"{args.port} (realtime)"
+    return None, None, "model only"
+
+
+def _margin_text(name: str, m) -> str:
+    gm = "inf" if math.isinf(m.gm) else f"{20 * math.log10(m.gm):.1f}"
+    return f"{name} PM {m.pm_deg:.1f} deg, GM {gm} dB, wc {m.wc_rad_s:.0f} rad/s"
+
+
+def current_text(out) -> str:
+    """--loop current's result as text."""
+    c, x = out.current, out.cascade
+    items = ", ".join(f"{k.lower()} {v}" for k, v in {**c.items(), **x.items()}.items())
+    lines = [
+        f"plant: {out.plant}; device: {out.device}",
+        f"current loop: PI zero on the electrical pole, closed-loop pole {out.pole:g}: "
+        f"Kii {c.kii:.4g} PWM/(mA s), Kip {c.kip:.4g} PWM/mA, Kff {c.kff:.4g} PWM s/count",
+        f"cascade (mode 5): Kpp {x.kpp:.4g} /s, Kvp {x.kvp:.4g} mA/(count/s), Kvi {x.kvi:.4g} "
+        f"mA/count; dead band {x.dead_band_counts():.1f} counts",
+        f"items: {items}",
+        "margins: " + "; ".join(_margin_text(n, m) for n, m in out.margins.items()),
+    ]
+    for label, step, scale, unit in (("current step (mode 0)", out.current_step, 1e3, "ms"),
+                                     ("position step (mode 5)", out.cascade_step, 1e3, "ms")):
+        p = step.metrics(step.predicted)
+        text = (f"{label} {step.setpoint:g} {step.unit}: rise {p.rise_s * scale:.1f} {unit}, "
+                f"overshoot {_fmt(p.overshoot_pct, '.1f')} %, settling "
+                f"{_fmt(p.settling_s * scale, '.0f')} {unit} predicted")
+        if step.measured is not None:
+            m = step.metrics(step.measured)
+            text += (f"; measured {m.rise_s * scale:.1f} {unit}, {_fmt(m.overshoot_pct, '.1f')} "
+                     f"%, {_fmt(m.settling_s * scale, '.0f')} {unit}, final "
+                     f"{step.measured.y[-1]:g}, mismatch {step.mismatch_pct():.2f} %")
+        lines.append(text)
+    return "\n".join(lines)
+
+
+def _tune_current(args, src) -> int:
+    from host.tuning import current as cur
+    from host.tuning.current_session import tune_current
+
+    if args.report:
+        raise UsageError("--report: the current loop has no report yet (use --json)")
+    pm = _pm(args, cur.DEFAULT_VELOCITY_PM_DEG)
+    pole = cur.DEFAULT_POLE
+    with contextlib.ExitStack() as stack:
+        device, emulator, device_label = _device(args, src, stack)
+        try:
+            if args.wc is not None:
+                pole = cur.pole_of_crossover(args.wc)
+            out = tune_current(src, pole, pm, current_step_mA=args.current_step,
+                               step_counts=round(args.step), device=device,
+                               device_label=device_label, emulator=emulator)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    print(json_text(out.as_dict()) if args.json else current_text(out))
+    for why in out.failures:
+        print(f"hilbridge tune: error: {why}", file=sys.stderr)
+    return 0 if out.ok else 1
+
+
 def _tune(args) -> int:
     from host.tuning import session
 
@@ -119,37 +212,14 @@ def _tune(args) -> int:
     src = session.plant_source(
         motor=args.motor, robot=args.robot, joint=args.joint, tf=args.tf, dxl_id=args.id
     )
-    spec = _spec(args)
-    names = _methods(args.methods)
     if args.step == 0:
         raise UsageError("--step must be a non-zero number of counts")
+    if args.loop == "current":
+        return _tune_current(args, src)
+    spec = _spec(args)
+    names = _methods(args.methods)
     with contextlib.ExitStack() as stack:
-        device = emulator = None
-        device_label = "model only"
-        if args.emulate:
-            if src.drives is None:
-                raise UsageError(
-                    "--emulate needs a motor preset or a robot joint with motors on IDs 1..N "
-                    "(a transfer function has no emulator)"
-                )
-            from host.cli.emulators import lockstep_emulator
-
-            emulator = lockstep_emulator
-            device_label = "emulator (lockstep)"
-        elif args.port:
-            from host.connect import connect
-
-            device = stack.enter_context(
-                connect(
-                    args.port,
-                    face="dynamixel",
-                    robot=None,
-                    ids=[src.dxl_id],
-                    timeout_s=reply_timeout_s(args),
-                    baudrate=args.baud,
-                )
-            )
-            device_label = f"{args.port} (realtime)"
+        device, emulator, device_label = _device(args, src, stack)
         try:
             out = session.tune(
                 src,
@@ -212,8 +282,15 @@ class Tune(Command):
         )
         p.add_argument("--type", choices=("P", "PI", "PID"), default="PID",
                        help="controller (PID)")
-        p.add_argument("--pm", type=float, default=60.0, metavar="DEG", help="phase margin (60)")
-        p.add_argument("--wc", type=float, metavar="RAD_S", help="crossover (default: chosen)")
+        p.add_argument("--loop", choices=("position", "current"), default="position",
+                       help="position: the position loop's PID by --methods (default); "
+                            "current: the current loop's PI from the motor's R and L and mode "
+                            "5's cascade on it")
+        p.add_argument("--pm", type=float, metavar="DEG",
+                       help="phase margin (60; --loop current: the velocity loop's, 45)")
+        p.add_argument("--wc", type=float, metavar="RAD_S",
+                       help="crossover (default: chosen; --loop current: the current loop's, "
+                            "505 = closed-loop pole 0.5)")
         p.add_argument("--overshoot", type=float, default=5.0, metavar="PCT",
                        help="pole: overshoot")
         p.add_argument("--settling", type=float, metavar="S", help="pole: 2 %% settling time")
@@ -233,6 +310,10 @@ class Tune(Command):
             metavar="COUNTS",
             help=f"verification step (default {DEFAULT_STEP_COUNTS} counts)",
         )
+        p.add_argument("--current-step", type=int, default=DEFAULT_CURRENT_STEP_MA,
+                       metavar="MA",
+                       help=f"--loop current: the mode 0 verification step (default "
+                            f"{DEFAULT_CURRENT_STEP_MA} mA)")
         p.add_argument("--report", metavar="DIR",
                        help="write report.html, report.md and PNGs to DIR")
         p.add_argument("--json", action="store_true", help="print the results as JSON")

@@ -72,7 +72,7 @@ class ExperimentError(HilbridgeError, ValueError):
 @dataclass(frozen=True)
 class Record:
     """Samples of one axis: device tick (ms, unwrapped, from the experiment's start), PWM,
-    position (counts, relative to the start)."""
+    position (counts, relative to the start; or a column per item an experiment sampled)."""
 
     tick: np.ndarray
     u: np.ndarray
@@ -145,16 +145,20 @@ class DeviceExperiments:
 
         return field(ct.REALTIME_TICK), field(ct.PRESENT_PWM), field(ct.PRESENT_POSITION)
 
-    def _record(self, n_ticks: int, on_sample=None, tick0: int | None = None) -> Record:
+    def _record(self, n_ticks: int, on_sample=None, tick0: int | None = None,
+                sample=None) -> Record:
         """Sample as fast as the link allows until n_ticks device ticks have passed since tick0
-        (default: the first sample). on_sample(tick, u, y) may act on each new tick's sample."""
+        (default: the first sample). on_sample(tick, u, y) may act on each new tick's sample.
+        sample: what one sample reads, (tick, u, y) (default _sample; a tuple y gives Record.y
+        a column per value)."""
+        sample = self._sample if sample is None else sample
         ticks, us, ys = [], [], []
         last = None
         unwrapped = 0
         t_start = self.clock.now()
         polls = 0
         while True:
-            raw, u, y = self._sample()
+            raw, u, y = sample()
             polls += 1
             if last is None:
                 unwrapped = raw if tick0 is None else tick0
@@ -177,10 +181,12 @@ class DeviceExperiments:
 
     # -- state -----------------------------------------------------------------------------------
 
+    saved_items = _SAVED  # what restored() puts back (Torque Enable besides)
+
     @contextlib.contextmanager
     def restored(self):
         """Run experiments inside: the axis' settings and torque come back as they were."""
-        saved = {name: self._read(name) for name in _SAVED}
+        saved = {name: self._read(name) for name in self.saved_items}
         torque = self._read("TORQUE_ENABLE")
         try:
             yield self
@@ -219,17 +225,18 @@ class DeviceExperiments:
         self._write("TORQUE_ENABLE", 1)
         self.clock.sleep(IDLE_TICKS * self.tick_s)
 
-    def _response(self, prepare, write, t_end: float, acted, after=None):
+    def _response(self, prepare, write, t_end: float, acted, after=None, sample=None):
         """Inside restored(): prepare(), then write(y0) the input that starts the experiment at the
         sampled position y0, record t_end s, after(). (record, the tick that first applied the
         write, found by acted(record), y0); run again (START_ATTEMPTS) when realtime sampling
-        missed ticks just before that tick."""
+        missed ticks just before that tick. sample: as _record's (y0 is then its y)."""
         for _ in range(START_ATTEMPTS):
             with self.restored():
                 prepare()
-                tick_before, _, y0 = self._sample()
+                tick_before, _, y0 = (self._sample if sample is None else sample)()
                 write(y0)
-                rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before)
+                rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before,
+                                   sample=sample)
                 if after is not None:
                     after()
             first = _first_acting_tick(rec, tick_before, acted(rec))

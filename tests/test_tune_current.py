@@ -1,0 +1,95 @@
+"""`hilbridge tune --loop current`: the current loop's PI from R and L, mode 5's cascade on the
+closed current loop, verified on the lockstep emulator (host.tuning.current, current_session)."""
+
+import json
+import math
+
+import pytest
+from test_tune_cli import tune
+
+from host.cli import main
+from host.cli.emulators import lockstep_emulator
+from host.tuning import current as cur
+from host.tuning.current_session import tune_current
+from host.tuning.session import PlantSource, plant_source
+from motor_models.presets import get_drive
+
+SEED = get_drive("seed004")
+RE65 = get_drive("maxon-re65-48v-tp050-220")
+
+
+def test_the_rule_gives_the_factory_current_gains_and_cancels_the_re65s_pole():
+    """Current I/P Gain and Back-EMF Gain as the firmware's factory values hold them for the seed
+    motor (L/R = 37 us: I alone), and a P term for the RE 65 (L/R = 0.44 ms)."""
+    assert cur.design_current(SEED).items() == {
+        "CURRENT_I_GAIN": 1047, "CURRENT_P_GAIN": 0, "BACK_EMF_GAIN": 3093}
+    re65 = cur.design_current(RE65)
+    a = math.exp(-cur.TICK_S * RE65.motor.R_ohm / RE65.motor.L_H)
+    # the PI's zero, Kip / (Kip + Kii T), on the electrical pole (within the items' rounding)
+    zero = re65.kip / (re65.kip + re65.kii * cur.TICK_S)
+    assert zero == pytest.approx(a, abs=0.03)
+
+
+@pytest.mark.parametrize("drive", [SEED, RE65], ids=["seed004", "re65"])
+def test_every_loop_of_the_cascade_keeps_its_margins(drive):
+    gains = cur.design_current(drive)
+    cascade = cur.design_cascade(drive, gains)
+    m = cur.Loops(cur.SampledMotor(drive), gains, cascade).margins()
+    assert m["current"].pm_deg > 60 and m["current"].gm > 2
+    assert m["velocity"].pm_deg >= cur.DEFAULT_VELOCITY_PM_DEG - 1 and m["velocity"].gm > 2
+    assert m["position"].pm_deg > 60 and m["position"].gm > 2
+    # each outer loop crosses over below the loop inside it
+    assert m["position"].wc_rad_s < m["velocity"].wc_rad_s < m["current"].wc_rad_s
+    assert m["velocity"].wc_rad_s < cur.OBSERVER_W_RAD_S / 2
+    assert cascade.dead_band_counts() < 5
+
+
+def test_a_faster_current_loop_is_refused_past_deadbeat():
+    with pytest.raises(ValueError, match="1047"):
+        cur.pole_of_crossover(2000.0)
+    assert cur.pole_of_crossover(cur.crossover_of_pole(0.3)) == pytest.approx(0.3)
+
+
+def test_on_the_emulator_the_current_step_is_the_predicted_and_mode_5_reaches_its_goal():
+    out = tune_current(plant_source(motor="seed004"), emulator=lockstep_emulator)
+    assert out.ok, out.failures
+    i, x = out.current_step, out.cascade_step
+    assert i.measured is not None and x.measured is not None
+    assert abs(i.measured.y[-1] - 300) < 10  # mA, where the step ends
+    assert i.mismatch_pct() < 2.0
+    assert abs(x.measured.y[-1] - 200) <= out.reach_tol_counts
+    assert x.metrics(x.measured).overshoot_pct < 10
+
+
+def test_a_design_for_the_wrong_motor_shows_on_the_emulator():
+    """The seed motor's design, verified on a 1331 T 012 (2x R, 3.5x L/R): the measured current
+    step is not the predicted one, and the session says so."""
+    wrong = get_drive("faulhaber-1331t012sr")
+    src = PlantSource(None, "seed004 on a 1331 T 012", [wrong], 1, SEED)
+    out = tune_current(src, emulator=lockstep_emulator)
+    assert not out.ok
+    assert out.failures[0].startswith("current step:")
+
+
+def test_cli_model_only_json():
+    proc = tune("--motor", "seed004", "--loop", "current", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["loop"] == "current" and out["device"] == "model only"
+    assert out["current"]["CURRENT_I_GAIN"] == 1047
+    assert out["margins"]["velocity"]["pm_deg"] > 40
+    assert "measured" not in out["current_step"]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--tf", "1", "1 1 0"], "R and L"),
+    (["--motor", "seed004", "--wc", "5000"], "deadbeat"),
+    (["--motor", "seed004", "--current-step", "4000"], "Current Limit"),
+])
+def test_cli_refusals_are_one_line(capsys, monkeypatch, argv, fragment):
+    """In process (the subprocess path is the test above): exit 2, one line naming the limit."""
+    monkeypatch.delenv("HILBRIDGE_PORT", raising=False)
+    assert main(["tune", "--loop", "current", *argv]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hilbridge tune: error: "), lines
+    assert fragment in lines[0]
