@@ -18,7 +18,7 @@ import control
 import numpy as np
 from dxl_wire import write
 
-from host.tuning import current
+from host.arm.current_mode import bemf_gain_item, current_pi_items  # noqa: F401 (the design rule)
 from motor_models.dc_motor import Drive
 from motor_models.lti import motor_ss
 
@@ -39,21 +39,6 @@ def put(board, addr: int, value: int, size: int, dxl_id: int = 1) -> None:
     """WRITE of one item (little endian, two's complement) to dxl_id; AssertionError on an error
     status."""
     write(board, dxl_id, addr, int(value).to_bytes(size, "little", signed=value < 0))
-
-
-def bemf_gain_item(drive: Drive) -> int:
-    """Back-EMF Gain (96) for drive, as `hilbridge tune --loop current` designs it
-    (host.tuning.current.bemf_gain: Kff = Ke / (counts per rad) * 885 / V_supply)."""
-    return current.design_current(drive).items()["BACK_EMF_GAIN"]
-
-
-def current_pi_items(drive: Drive, pole: float = 0.5) -> tuple[int, int]:
-    """(Current I Gain, Current P Gain) items for drive by the host's design rule
-    (host.tuning.current.design_current: the PI's zero cancels the tick-sampled electrical pole
-    a = exp(-T R/L), the loop's one pole at `pole`). For the seed 004 motor (L/R = 37 us) it is
-    the factory I gain, 1047, and no P."""
-    items = current.design_current(drive, pole).items()
-    return items["CURRENT_I_GAIN"], items["CURRENT_P_GAIN"]
 
 
 def predict_current_step(drive: Drive, goal_mA: int, ticks: int, *, ki_item: int,

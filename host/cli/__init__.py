@@ -66,6 +66,12 @@ COMMANDS: dict[str, CommandInfo] = {
                          "a pty in front of a device that records its traffic to a trace"),
     "replay": CommandInfo("host.cli.replay", "Replay",
                           "replay a recorded trace and compare the answers"),
+    "impedance": CommandInfo("host.cli.impedance", "Impedance",
+                             "move the end effector under impedance control (Current mode)"),
+    "teach": CommandInfo("host.cli.teach", "Teach",
+                         "teach by hand: record points where the arm rests, play them back"),
+    "study": CommandInfo("host.cli.study", "Study",
+                         "run a study (teach, ...) and print or plot its figures"),
 }
 
 

@@ -134,25 +134,22 @@ def counts_per_rad(drive) -> float:
     return drive.encoder.counts_per_rev / (2.0 * math.pi)
 
 
-def bemf_gain(drive) -> float:
-    """Kff = Ke / (counts per rad) * 885 / V_supply, PWM s/count: the PWM of the back-EMF."""
-    m = drive.motor
-    return m.Ke_V_s_per_rad / counts_per_rad(drive) * PWM_MAX / m.V_supply_V
-
-
 def design_current(drive, pole: float = DEFAULT_POLE, dt_s: float = TICK_S,
                    feed_forward: bool = True) -> CurrentGains:
     """The PI whose zero cancels a = exp(-T R/L) and whose loop has its one pole at `pole`:
         Kip + Kii T = (1 - p) / ((1 - a) g),    Kip = a (Kip + Kii T)
-    as the items hold it (quantised); Kff the back-EMF's (0 without feed_forward)."""
+    and the back-EMF's Kff (0 without feed_forward), as the items hold them: the rule is
+    host.arm.current_mode's (what a host's torque loop writes), here with its margins."""
+    from host.arm.current_mode import bemf_gain_item, current_pi_items
+
     if not 0.0 <= pole < 1.0:
         raise ValueError(f"the current loop's pole must be in [0, 1), got {pole:g}")
-    m = drive.motor
-    a = math.exp(-dt_s * m.R_ohm / m.L_H)
-    g = m.V_supply_V / PWM_MAX / m.R_ohm * 1000.0  # mA per PWM, static
-    total = (1.0 - pole) / ((1.0 - a) * g)
-    kff = bemf_gain(drive) if feed_forward else 0.0
-    return CurrentGains((1.0 - a) * total / dt_s, a * total, kff).quantised()
+    ki, kp = current_pi_items(drive, pole, dt_s)
+    kff = bemf_gain_item(drive) if feed_forward else 0
+    gains = CurrentGains.from_items({"CURRENT_I_GAIN": ki, "CURRENT_P_GAIN": kp,
+                                     "BACK_EMF_GAIN": kff})
+    gains.items()  # ValueError naming the item a gain does not fit
+    return gains
 
 
 class SampledMotor:
