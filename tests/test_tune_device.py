@@ -132,8 +132,8 @@ class _LateStartHost(DeviceExperiments):
     realtime = True
     records = 0
 
-    def _record(self, n_ticks, on_sample=None, tick0=None):
-        rec = super()._record(n_ticks, on_sample, tick0)
+    def _record(self, n_ticks, on_sample=None, tick0=None, sample=None):
+        rec = super()._record(n_ticks, on_sample, tick0, sample)
         self.records += 1
         if self.records > 1:
             return rec

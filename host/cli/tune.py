@@ -1,9 +1,16 @@
-"""`hilbridge tune`: design position-loop gains by five methods, run them on a device, report.
+"""`hilbridge tune`: design position-loop gains by five methods, run them on a device, report;
+or the current loop and the cascade from the motor model (--loop current).
 (coefficient-match, seed 004's table 1, runs when --methods names it.)
 
     hilbridge tune --motor seed004 --emulate --report out/      # lockstep emulator, full report
     hilbridge tune --robot arm.toml --joint 2 --port /dev/ttyUSB0 --methods relay,margin --json
     hilbridge tune --tf "1.5e9" "1 2.679e4 4.427e6 0" --type PI --pm 55
+    hilbridge tune --motor seed004 --loop current --emulate     # current PI + mode 5 cascade
+
+--loop current designs the current loop's PI from the motor's R and L (its zero on the electrical
+pole, --wc its crossover) and mode 5's velocity/position loops on the closed current loop (--pm
+the velocity loop's margin, default 45), then verifies a mode 0 current step (--current-step) and
+a mode 5 position step (--step) against their predictions (docs/tuning.md).
 
 Plant: a motor preset, a robot description's joint (its motor preset and gear ratio), or transfer
 function coefficients (counts per PWM unit, highest power first). Device: --emulate runs the
