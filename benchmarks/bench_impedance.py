@@ -6,7 +6,10 @@
   processes' turns on a shared machine), median of REPEATS runs; the goal of issue 15 is >= 500x
   on one core. Baseline, same run: the same path with the period in Python (the plant's loop
   calls back into Python, which calls controller.step() and the guards: a ctypes call into each
-  side a period), and the ratio.
+  side a period), and the ratio. impedance_model_period_us: the C loop's cost of one period
+  (the full path's time less that of a 0.5 s path, over the periods between them), and
+  impedance_model_run_setup_ms: what a run costs besides its periods (the plant made, the start
+  solved: fixed per objective() call).
 - impedance_model_objective_step_50us_vs_250us: the objective at the 50 us physics step over
   that at 250 us (the step the studies use), the cost of the coarser step in the figure studies
   compare.
@@ -26,7 +29,7 @@ import numpy as np
 
 from host.arm.impedance import Gains
 from host.studies.impedance_model import ModelLoop, path_samples
-from host.studies.paths import SEED001_I, SEED001_PATH
+from host.studies.paths import SEED001_I, SEED001_PATH, TimedPath
 from sim_device.bench import cpu_clock
 
 REPEATS = 5
@@ -52,12 +55,18 @@ def model_figures() -> list[tuple[str, float, str]]:
     _model_run_s(loop, desired, False)  # warm-up: the plant, the library's pages
     c_times = [_model_run_s(loop, desired, False)[0] for _ in range(REPEATS)]
     py_times = [_model_run_s(loop, desired, True)[0] for _ in range(max(1, REPEATS // 2))]
+    short = path_samples("sinusoidal", TimedPath("short", (0.0, 0.5), SEED001_PATH.points[:2]))
+    short_med = statistics.median(_model_run_s(loop, short, False)[0] for _ in range(REPEATS))
     c_med, py_med = statistics.median(c_times), statistics.median(py_times)
+    period_s = (c_med - short_med) / (len(desired.t_s) - len(short.t_s))
+    setup_s = short_med - period_s * len(short.t_s)
     objective_250 = _model_run_s(loop, desired, False)[1]
     fine = ModelLoop("seed3dof", step_s=50e-6)
     objective_50 = _model_run_s(fine, desired, False)[1]
     return [
         ("impedance_model_sim_per_wall", round(sim_s / c_med), "x"),
+        ("impedance_model_period_us", round(period_s * 1e6, 2), "us"),
+        ("impedance_model_run_setup_ms", round(setup_s * 1e3, 2), "ms"),
         ("impedance_model_python_period_sim_per_wall", round(sim_s / py_med, 1), "x"),
         ("impedance_model_c_over_python_period", round(py_med / c_med, 1), "x"),
         ("impedance_model_objective_m2_s", round(objective_250, 4), "m^2 s"),
