@@ -5,6 +5,9 @@ client.ping(1)                                   # PingInfo(id=1, model=18498, f
 client.write_item(1, "torque_enable", 1)
 client.sync_write_item("goal_position", {1: 2048, 2: -512})
 client.sync_read_item([1, 2], "present_position")   # {1: 2040, 2: -509}
+with client.batch():                                # both packets in one write
+    client.sync_write_item("goal_position", {1: 2048, 2: -512})
+    client.sync_read_item([1, 2], "present_position")
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from host.items import Item
 from host.transport import Transport
 
 _STATUS_LEN = 11  # a status packet without parameters: header, ID, LEN, INST, ERR, CRC
+# SYNC_READ packets kept for reuse (a control loop asks the same IDs for the same items)
+_SYNC_READ_CACHE = 32
 
 
 def _u16(value: int) -> bytes:
@@ -38,15 +43,45 @@ class DynamixelClient:
         self.parser = p.StatusParser()
         self.alerts: dict[int, bool] = {}  # per ID: alert bit of its last status
         self._dirty = False  # a failed exchange may have left bytes on the line
+        self._sync_reads: dict[tuple, bytes] = {}  # (address, length, ids) -> SYNC_READ packet
+        self._held: bytearray | None = None  # inside batch(): the packets not written yet
+        self._batch = _Batch(self)
 
     # -- packet exchange ------------------------------------------------------------------------
 
     def _send(self, dxl_id: int, instruction: int, params: bytes = b"") -> None:
-        if self._dirty or self.parser.buf:
+        self._write(p.build_packet(dxl_id, instruction, params))
+
+    def _write(self, packet: bytes) -> None:
+        if self._dirty or len(self.parser):
             self.transport.reset_input()
             self.parser.clear()
             self._dirty = False
-        self.transport.write(p.build_packet(dxl_id, instruction, params))
+        if self._held is None:
+            self.transport.write(packet)
+        else:
+            self._held += packet
+
+    def _flush(self) -> None:
+        """Write the packets a batch() holds."""
+        if self._held:
+            held = bytes(self._held)
+            self._held.clear()
+            self.transport.write(held)
+
+    def batch(self) -> _Batch:
+        """Send the packets of the calls in the block as one write: when an answer is first
+        awaited, and at the end of the block (an exception too: what returned was sent).
+
+        with client.batch():                       # one write(2) of both packets
+            client.sync_write_item("goal_position", goals)
+            present = client.sync_read_item(ids, "present_position")
+
+        The bytes on the wire are the same; one write is one USB transfer on a serial adapter,
+        one wake-up of an emulator, instead of one per packet. Outside a batch each packet is
+        written by its own call (dynamixel_sdk's way). A block inside a block: the outer one
+        sends."""
+        return self._batch
 
     def _receive(self, dxl_id: int, instruction: int, expect: int = 0) -> p.Status:
         """The status of dxl_id. expect: the bytes the answers still to come should take (unstuffed,
@@ -54,31 +89,51 @@ class DynamixelClient:
         answer (an error status) costs nothing but the reply timeout."""
         parser = self.parser
         lost_before = parser.dropped
-        deadline = None  # set before the first read: answers already parsed cost no clock read
+        if parser.peek_id() != dxl_id:  # answers already parsed cost no read and no clock read
+            self._wait(dxl_id, instruction, expect, lost_before)
+        status = parser.next()
+        error = status[1]
+        self.alerts[dxl_id] = error > 0x7F  # ERROR bit 7
+        if error & 0x7F:
+            self._dirty = True
+            raise device_error(error & 0x7F, dxl_id, self._name(instruction), error > 0x7F)
+        return status
+
+    def _wait(self, dxl_id: int, instruction: int, expect: int, lost_before: int) -> None:
+        """Read until the next status in the buffer is dxl_id's (statuses of other IDs, late
+        answers to earlier requests, are dropped), or raise NoResponse, or CorruptResponse when
+        bytes were lost since `lost_before` (parser.dropped), after reply_timeout_s."""
+        parser = self.parser
+        deadline = None
         while True:
-            status = parser.next()
-            if status is not None:
-                if status.id != dxl_id:  # a late answer to an earlier request
-                    continue
-                self.alerts[dxl_id] = status.alert
-                if status.code:
-                    self._dirty = True
-                    raise device_error(status.code, dxl_id, self._name(instruction), status.alert)
-                return status
+            front = parser.peek_id()
+            if front == dxl_id:
+                return
+            if front is not None:
+                parser.next()
+                continue
             if deadline is None:
+                if self._held:
+                    self._flush()
                 deadline = time.monotonic() + self.reply_timeout_s
-            data = self.transport.read(max(parser.needed(), expect - len(parser.buf)))
+            n = expect - len(parser)  # not max(): its keyword parsing costs more than this
+            needed = parser.needed()
+            data = self.transport.read(n if n > needed else needed)
             if data:
                 parser.feed(data)
             elif time.monotonic() >= deadline:
-                self._dirty = True
-                name = self._name(instruction)
-                if parser.dropped > lost_before or parser.buf:
-                    raise CorruptResponse(
-                        f"ID {dxl_id}: {name} answer was corrupted "
-                        f"({parser.crc_errors} CRC errors so far)"
-                    )
-                raise NoResponse(dxl_id, name, self.reply_timeout_s)
+                raise self._timed_out(dxl_id, instruction, lost_before)
+
+    def _timed_out(self, dxl_id: int, instruction: int, lost_before: int) -> Exception:
+        """The error of a wait for dxl_id's answer that timed out: CorruptResponse when bytes
+        were lost since `lost_before` (parser.dropped) or are left incomplete, else NoResponse."""
+        self._dirty = True
+        parser, name = self.parser, self._name(instruction)
+        if parser.dropped > lost_before or len(parser):
+            return CorruptResponse(
+                f"ID {dxl_id}: {name} answer was corrupted ({parser.crc_errors} CRC errors so far)"
+            )
+        return NoResponse(dxl_id, name, self.reply_timeout_s)
 
     @staticmethod
     def _name(instruction: int) -> str:
@@ -111,6 +166,7 @@ class DynamixelClient:
         """Broadcast PING: every device answers; collect answers until the line is quiet for
         timeout_s. Sorted by ID."""
         self._send(p.BROADCAST_ID, p.PING)
+        self._flush()
         found: dict[int, PingInfo] = {}
         self.transport.set_timeout(timeout_s)
         try:
@@ -125,7 +181,7 @@ class DynamixelClient:
                 self.parser.feed(data)
         finally:
             self.transport.set_timeout(self.reply_timeout_s)
-        if self.parser.buf:
+        if len(self.parser):
             self._dirty = True
         return [found[k] for k in sorted(found)]
 
@@ -160,15 +216,46 @@ class DynamixelClient:
 
     def sync_read(self, ids: Iterable[int], address: int, length: int) -> dict[int, bytes]:
         """One SYNC_READ; the devices answer in the order of ids."""
-        ids = list(ids)
-        self._send(p.BROADCAST_ID, p.SYNC_READ, _u16(address) + _u16(length) + bytes(ids))
-        each = _STATUS_LEN + length
-        return {
-            i: self._check_length(
-                self._receive(i, p.SYNC_READ, each * (len(ids) - k)), length, "SYNC_READ"
+        return self._sync_read(tuple(ids), address, length, None)
+
+    def _sync_read(
+        self, ids: tuple[int, ...], address: int, length: int, signed: bool | None
+    ) -> dict:
+        """The SYNC_READ of ids: {id: its `length` bytes}, or the int they hold (little endian)
+        unless signed is None. Every answer is asked for in one read."""
+        key = (address, length, ids)
+        packet = self._sync_reads.get(key)
+        if packet is None:  # a control loop asks the same IDs for the same bytes: built once
+            packet = p.build_packet(
+                p.BROADCAST_ID, p.SYNC_READ, _u16(address) + _u16(length) + bytes(ids)
             )
-            for k, i in enumerate(ids)
-        }
+            if len(self._sync_reads) >= _SYNC_READ_CACHE:
+                self._sync_reads.clear()
+            self._sync_reads[key] = packet
+        self._write(packet)  # which leaves the parser empty
+        if self._held:
+            self._flush()
+        parser, out, n = self.parser, {}, len(ids)
+        # the answers of all, asked for in one read (fewer bytes only after the reply timeout);
+        # C takes them while they are fine; the loop below has the waits, the late and the errors
+        lost_before = parser.dropped
+        data = self.transport.read((_STATUS_LEN + length) * n)
+        if not data and n:
+            raise self._timed_out(ids[0], p.SYNC_READ, lost_before)
+        parser.feed(data)
+        k = parser.collect(ids, 0, length, signed, self.alerts, out)
+        while k < n:
+            self._wait(ids[k], p.SYNC_READ, (_STATUS_LEN + length) * (n - k), parser.dropped)
+            taken = parser.collect(ids, k, length, signed, self.alerts, out)
+            if taken == k:
+                # an answer collect leaves: an error status, a wrong length, an ID not an int
+                status = self._receive(ids[k], p.SYNC_READ)
+                params = self._check_length(status, length, "SYNC_READ")
+                out[ids[k]] = params if signed is None else int.from_bytes(params, "little",
+                                                                           signed=signed)
+                taken += 1
+            k = taken
+        return out
 
     def sync_write(self, address: int, length: int, data: Mapping[int, bytes]) -> None:
         params = bytearray(_u16(address) + _u16(length))
@@ -176,7 +263,7 @@ class DynamixelClient:
             if len(value) != length:
                 raise ValueError(f"SYNC_WRITE data for ID {dxl_id} is not {length} bytes")
             params += bytes([dxl_id]) + value
-        self._send(p.BROADCAST_ID, p.SYNC_WRITE, bytes(params))
+        self._send(p.BROADCAST_ID, p.SYNC_WRITE, params)
 
     def bulk_read(self, requests: Iterable[tuple[int, int, int]]) -> dict[int, bytes]:
         """BULK_READ of (id, address, length) blocks; one block per ID."""
@@ -216,11 +303,18 @@ class DynamixelClient:
 
     def sync_read_item(self, ids: Iterable[int], item: str | Item) -> dict[int, int]:
         it = resolve_item(item)
-        return {i: it.decode(d) for i, d in self.sync_read(ids, it.address, it.size).items()}
+        # decoded as it.decode does (each answer is it.size bytes)
+        return self._sync_read(tuple(ids), it.address, it.size, it.signed)
 
     def sync_write_item(self, item: str | Item, values: Mapping[int, int]) -> None:
         it = resolve_item(item)
-        self.sync_write(it.address, it.size, {i: it.encode(it.check(v)) for i, v in values.items()})
+        # ints inside the item's range, by ID 0..255, are checked and encoded in C; the rest here
+        packet = p.sync_write_packet(it.address, it.size, it.signed, it.min, it.max, values)
+        if packet is None:
+            encoded = {i: it.encode(it.check(v)) for i, v in values.items()}
+            self.sync_write(it.address, it.size, encoded)
+        else:
+            self._write(packet)
 
     def close(self) -> None:
         self.transport.close()
@@ -230,3 +324,29 @@ class DynamixelClient:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _Batch:
+    """DynamixelClient.batch()'s context manager (a class: a cycle's cost, not a generator's)."""
+
+    __slots__ = ("client", "depth")
+
+    def __init__(self, client: DynamixelClient):
+        self.client = client
+        self.depth = 0
+
+    def __enter__(self) -> DynamixelClient:
+        if self.depth == 0:
+            self.client._held = bytearray()
+        self.depth += 1
+        return self.client
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.depth -= 1
+        if self.depth == 0:
+            client = self.client
+            try:
+                if client._held:  # an awaited answer sent the rest already
+                    client._flush()
+            finally:
+                client._held = None
