@@ -21,6 +21,9 @@ native = Extension(
     sources=sources,
     include_dirs=["firmware/core", "firmware/hal", "firmware/hal/sim", "sim_device/csrc",
                   "motor_models/csrc"],
+    # the virtual board hosts up to six axes: one 6-joint arm per board (the dual-arm study's
+    # boards, docs/dualarm.md); the AVR builds keep their own (board_config.h)
+    define_macros=[("FW_MAX_AXES", "6")],
     # -O3 -flto: the board's hot path crosses translation units (encoder edge -> fw.c -> axis.c ->
     # quadrature.c, tick -> pid.c ...); whole-program inlining is 1.3x the lockstep real-time
     # factor (benchmarks/bench_arm.py). -fno-semantic-interposition: calls inside the module are

@@ -67,8 +67,8 @@ def test_list_motors():
 
 
 @pytest.mark.parametrize(("args", "expected"), [
-    (["--axes", "0"], "1..3"),
-    (["--axes", "4"], "1..3"),
+    (["--axes", "0"], "1..6"),
+    (["--axes", "7"], "1..6"),
     (["--axes", "two"], "--axes"),
     (["--motor", "no-such-motor"], "no-such-motor"),
     (["--physics-dt-us", "0"], "physics_dt"),

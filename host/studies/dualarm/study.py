@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import butter, filtfilt
 
-from host.ik import solve_numerical
+from host.arm.ik import solve_numerical
 from host.studies.dualarm.arms import DualArmSetup, load_setup
 from host.studies.dualarm.controller import (
     IMPEDANCE_SETS,
