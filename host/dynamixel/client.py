@@ -161,7 +161,18 @@ class DynamixelClient:
     def sync_read(self, ids: Iterable[int], address: int, length: int) -> dict[int, bytes]:
         """One SYNC_READ; the devices answer in the order of ids."""
         ids = list(ids)
-        self._send(p.BROADCAST_ID, p.SYNC_READ, _u16(address) + _u16(length) + bytes(ids))
+        self.sync_read_request(ids, address, length)
+        return self.sync_read_answers(ids, length)
+
+    def sync_read_request(self, ids: Iterable[int], address: int, length: int) -> None:
+        """The SYNC_READ instruction alone; sync_read_answers collects its answers. A host on
+        several buses sends each bus its request before waiting for any answer, so the buses'
+        exchanges overlap as they do on separate wires."""
+        self._send(p.BROADCAST_ID, p.SYNC_READ, _u16(address) + _u16(length) + bytes(list(ids)))
+
+    def sync_read_answers(self, ids: Iterable[int], length: int) -> dict[int, bytes]:
+        """The answers to the last sync_read_request, in the order of ids."""
+        ids = list(ids)
         each = _STATUS_LEN + length
         return {
             i: self._check_length(

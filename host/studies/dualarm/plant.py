@@ -25,13 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from host.studies.dualarm.arms import DualArmSetup
-from host.studies.dualarm.pair import cross
-from host.studies.dualarm.relative import RelativeKinematics
-
-
-def quantize(x, step):
-    """x rounded to whole multiples of step."""
-    return np.round(np.asarray(x) / step) * step
+from host.studies.dualarm.contact import PlateContact, quantize
 
 
 class DualArmPlant:
@@ -42,7 +36,7 @@ class DualArmPlant:
         if not step_s > 0 or refresh_steps < 1:
             raise ValueError("plant step must be positive and refresh_steps at least 1")
         self.setup = setup
-        self.rel = RelativeKinematics(setup.pair)
+        self.contact = PlateContact(setup)
         self.h = float(step_s)
         self.refresh_steps = int(refresh_steps)
         self.t = 0.0
@@ -80,22 +74,11 @@ class DualArmPlant:
 
     def relative_twist(self) -> np.ndarray:
         """The true relative twist J_R qd (Sigma_R), J_R from the last refresh."""
-        return self._J @ self.qd
+        return self.contact.J @ self.qd
 
     def sensor(self) -> np.ndarray:
-        """F/T reading [F, M] in Sigma_R at its origin: the wrench the plate puts on the sensor
-        (the tool's push and the plate's weight; the plate's own acceleration, ~0.01 m/s^2 on
-        this task, is left out), rounded to the sensor's resolution. Geometry from the last
-        refresh (the sensor's orientation to O(|q - q_ref|) ~ 1e-4 rad: 1e-3 N of weight)."""
-        plate = self.setup.plate
-        g_R = self._R_A.T @ self.setup.pair.gravity
-        p = self._p_ref + self._J[:3] @ (self.q - self._q_ref)
-        push = np.array([0.0, 0.0, -self.contact_N])      # the tool's force on the plate
-        point = np.array([p[0], p[1], plate.surface_z_m])
-        force = push + plate.mass_kg * g_R
-        moment = cross(point, push) + cross(plate.com_m, plate.mass_kg * g_R)
-        return np.concatenate([quantize(force, self.setup.force_resolution_N),
-                               quantize(moment, self.setup.torque_resolution_Nm)])
+        """F/T reading [F, M] in Sigma_R at its origin (contact.PlateContact.sensor)."""
+        return self.contact.sensor(self.q, self.contact_N)
 
     def h_true(self, qdd, m_bar) -> np.ndarray:
         """h(q, qd, qdd) of eq. 7 at the present state: tau - M_bar qdd for the qdd given, i.e.
@@ -120,8 +103,7 @@ class DualArmPlant:
         M = np.zeros((2 * n, 2 * n))
         M[:n, :n], M[n:, n:] = pair.mass_matrices(kin)
         A_inv = np.linalg.inv(M / self.h + np.diag(self.setup.viscous_Nm_s_rad))
-        st = self.rel.state_of(kin)
-        self._q_ref, self._p_ref, self._J, self._R_A = self.q.copy(), st.p, st.J, kin.ee[0, :3, :3]
+        st = self.contact.refresh(self.q, kin)
         self._A_inv = A_inv
         self._P = A_inv @ M / self.h                  # qd1 = P qd0 + A^-1 (forces)
         self._bias = pair.bias(kin, self.qd.reshape(2, -1)).ravel()
@@ -132,19 +114,9 @@ class DualArmPlant:
         """A^-1 (tau - bias), constant while tau and the refresh hold."""
         self._u = self._A_inv @ (self.tau - self._bias)
 
-    def _contact(self) -> float:
-        plate = self.setup.plate
-        dq = self.q - self._q_ref
-        p = self._p_ref + self._J[:3] @ dq
-        depth = plate.surface_z_m - p[2]
-        if depth <= 0.0 or abs(p[0]) > plate.size_m[0] / 2 or abs(p[1]) > plate.size_m[1] / 2:
-            return 0.0
-        vz = self._J[2] @ self.qd
-        return max(0.0, plate.stiffness_N_m * depth - plate.damping_N_s_m * vz)
-
     def _step(self) -> None:
         s, v, A_inv = self.setup, self.qd, self._A_inv
-        self.contact_N = self._contact()
+        self.contact_N = self.contact.normal_force(self.q, v)
         base = self._P @ v + self._u + self.contact_N * self._g_contact
         held = v == 0.0
         level = s.coulomb_Nm + (s.stiction_Nm - s.coulomb_Nm) * np.exp(-(v / s.stribeck_rad_s)

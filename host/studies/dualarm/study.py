@@ -129,14 +129,44 @@ def _rms(x, axis=0):
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
 
-def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, plant_step_s: float = 0.5e-3,
-                refresh_steps: int = 8, settle_s: float = 1.0, setup: DualArmSetup | None = None,
-                task: WritingTask | None = None, **controller_options) -> DualArmResult:
+class ModelArms:
+    """The model-only arms for run_dualarm's loop: the plant stepped a period per sample."""
+
+    def __init__(self, plant: DualArmPlant, period_s: float):
+        self.plant, self.period_s = plant, period_s
+
+    def start(self) -> np.ndarray:
+        return self.plant.encoders()
+
+    def sample(self) -> tuple[np.ndarray, np.ndarray]:
+        """The encoders and the F/T reading one period on."""
+        self.plant.advance(self.period_s)
+        return self.plant.encoders(), self.plant.sensor()
+
+    def apply(self, tau) -> None:
+        self.plant.apply(tau)
+
+    def truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """True q, the drives' torques, the true relative twist and the contact force."""
+        p = self.plant
+        return p.q, p.tau, p.relative_twist(), p.contact_N
+
+    def close(self) -> None:
+        pass
+
+
+def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool = False,
+                plant_step_s: float = 0.5e-3, refresh_steps: int = 8, settle_s: float = 1.0,
+                setup: DualArmSetup | None = None, task: WritingTask | None = None,
+                **controller_options) -> DualArmResult:
     """Seed 002's writing experiment with impedance set `set_no` (Table II) for duration_s
     (default the whole 66 s task). The controller takes over the arms at rest (tau = 0) at
     t = -settle_s and holds the task's first pose until the task clock starts at t = 0 (the
     paper's record starts with the arms under control); only 0 .. duration_s is recorded.
-    controller_options go to RelativeImpedanceController (m_bar, gamma, analytic_jdot)."""
+    wire: the controller drives two emulated 6-axis boards in Current mode through their wires
+    (wire.py, rig.py) instead of the model-only plant (plant_step_s and refresh_steps are the
+    model's). controller_options go to RelativeImpedanceController (m_bar, gamma,
+    analytic_jdot)."""
     if set_no not in IMPEDANCE_SETS:
         raise ValueError(f"impedance set {set_no} is not one of Table II's "
                          f"{', '.join(map(str, IMPEDANCE_SETS))}")
@@ -149,35 +179,40 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, plant_step_
         raise ValueError(f"settle time must not be negative, not {settle_s:g} s")
     impedance = IMPEDANCE_SETS[set_no]
     q0 = initial_configuration(setup, task)
-    plant = DualArmPlant(setup, q0, step_s=plant_step_s, refresh_steps=refresh_steps)
+    L = PERIOD_S
+    if wire:
+        from host.studies.dualarm.wire import wired_arms
+
+        arms = wired_arms(setup, q0, L)
+    else:
+        arms = ModelArms(DualArmPlant(setup, q0, step_s=plant_step_s,
+                                      refresh_steps=refresh_steps), L)
     model = RelativeKinematics(ArmPair(setup.pair.chains, setup.pair.bases,
                                        gravity_m_s2=setup.pair.gravity))
     ctrl = RelativeImpedanceController(
         model, task, impedance, tau_max_Nm=setup.tau_max_Nm,
         payload=Payload(setup.plate.mass_kg, tuple(setup.plate.com_m)),
         gravity_m_s2=setup.pair.gravity, **{"gamma": STUDY_GAMMA, **controller_options})
-    L = PERIOD_S
     pre, steps = int(round(settle_s / L)), int(round(duration_s / L))
-    ctrl.reset(-pre * L, plant.encoders())
     rec = {k: np.empty((steps, n)) for k, n in
            (("p", 3), ("p_d", 3), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6), ("q", 12),
             ("tau", 12))}
     rec["t"] = np.arange(1, steps + 1) * L
     rec["contact_n"] = np.empty(steps)
-    for j in range(-pre, steps):
-        plant.advance(L)
-        t = (j + 1) * L
-        tau = ctrl.step(t, plant.encoders(), plant.sensor())
-        plant.apply(tau)
-        if j < 0:
-            continue
-        log = ctrl.last
-        rec["p"][j], rec["rpy"][j], rec["e"][j], rec["f_R"][j] = log.p, log.rpy, log.e, log.f_R
-        rec["p_d"][j] = task(t).p
-        rec["xd_true"][j] = plant.relative_twist()
-        rec["q"][j] = plant.q
-        rec["tau"][j] = plant.tau
-        rec["contact_n"][j] = plant.contact_N
+    try:
+        ctrl.reset(-pre * L, arms.start())
+        for j in range(-pre, steps):
+            t = (j + 1) * L
+            arms.apply(ctrl.step(t, *arms.sample()))
+            if j < 0:
+                continue
+            log = ctrl.last
+            rec["p"][j], rec["rpy"][j], rec["e"][j], rec["f_R"][j] = (log.p, log.rpy, log.e,
+                                                                      log.f_R)
+            rec["p_d"][j] = task(t).p
+            rec["q"][j], rec["tau"][j], rec["xd_true"][j], rec["contact_n"][j] = arms.truth()
+    finally:
+        arms.close()
     return _measure(set_no, impedance, task, setup, rec, duration_s)
 
 
