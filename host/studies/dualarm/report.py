@@ -52,7 +52,7 @@ def _path_figure(res: DualArmResult, path: Path) -> None:
     ax[0, 1].set_aspect("equal")
     ax[0, 1].set_xlabel("X_R (mm)"), ax[0, 1].set_ylabel("Y_R (mm)")
     ax[0, 1].set_title("in contact (ink)")
-    fig.suptitle(f"set #{res.set_no}: relative path (seed 002 Fig. 9)")
+    fig.suptitle(f"{_title(res)}: relative path (seed 002 Fig. 9)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -70,7 +70,7 @@ def _errors_figure(res: DualArmResult, path: Path) -> None:
         a.plot(t, errs[:, k], lw=0.6)
         a.set_title(f"{names[k]} error ({'mm' if k < 3 else 'deg'})")
         a.set_xlabel("t (s)")
-    fig.suptitle(f"set #{res.set_no}: tracking errors x_Rd - x_R")
+    fig.suptitle(f"{_title(res)}: tracking errors x_Rd - x_R")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -82,11 +82,12 @@ def _z_figure(results, path: Path) -> None:
     for res in results:
         rec = res.records
         t = rec["t"]
-        label = f"set #{res.set_no} (K_Z {res.desired_stiffness_n_m:g} N/m)"
+        label = f"{_title(res)} (K_Z {res.desired_stiffness_n_m:g} N/m)"
         ax[0, 0].plot(t, rec["p"][:, 2] * 1e3, lw=0.8, label=label)
         ax[1, 0].plot(t, rec["sigma_z"], lw=0.6, label=label)
         ax[2, 0].plot(t, rec["f_R"][:, 2], lw=0.8, label=label)
-    ax[0, 0].plot(t, results[0].records["p_d"][:, 2] * 1e3, "k:", lw=1, label="desired")
+    first = results[0].records
+    ax[0, 0].plot(first["t"], first["p_d"][:, 2] * 1e3, "k:", lw=1, label="desired")
     ax[0, 0].set_ylabel("Z_R (mm)  [Fig. 13]")
     ax[1, 0].set_ylabel("sigma_Z (N)  [Fig. 11, 14]")
     ax[2, 0].set_ylabel("f_R,Z (N)  [Fig. 12, 15]")
@@ -109,7 +110,7 @@ def summary_markdown(results) -> str:
         n = res.set_no
         paper_k = PAPER["realized_stiffness_n_m"][n]
         lines += [
-            f"| **set #{n}** (K_Z {res.desired_stiffness_n_m:g} N/m) | | |",
+            f"| **{_title(res)}** (K_Z {res.desired_stiffness_n_m:g} N/m) | | |",
             _row("realized stiffness (N/m)", res.realized_stiffness_n_m,
                  f"{PAPER['realized_stiffness_n_m'][n]}", "{:.2f}"),
             _row("stiffness error (%)", res.stiffness_error_pct,
@@ -130,19 +131,30 @@ def summary_markdown(results) -> str:
     return "\n".join(lines)
 
 
-def write_report(results, out_dir) -> Path:
-    """report.md and the figures in out_dir; returns the markdown's path."""
+def _tag(res: DualArmResult) -> str:
+    return f"set{res.set_no}_wire" if res.wire else f"set{res.set_no}"
+
+
+def _title(res: DualArmResult) -> str:
+    return f"set #{res.set_no}" + (" over the wire" if res.wire else "")
+
+
+def write_report(results, out_dir) -> list[Path]:
+    """report.md and the figures in out_dir; returns their paths, the markdown's first."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md = ["# Dual-arm relative impedance control (seed 002), simulated", "",
           summary_markdown(results), ""]
+    paths = []
     for res in results:
         for kind, draw in (("path", _path_figure), ("errors", _errors_figure)):
-            name = f"set{res.set_no}_{kind}.png"
+            name = f"{_tag(res)}_{kind}.png"
             draw(res, out / name)
-            md.append(f"![set {res.set_no} {kind}]({name})")
+            paths.append(out / name)
+            md.append(f"![{_title(res)} {kind}]({name})")
     _z_figure(results, out / "z_force_sigma.png")
+    paths.append(out / "z_force_sigma.png")
     md += ["![Z_R, impedance error, contact force](z_force_sigma.png)", ""]
     path = out / "report.md"
     path.write_text("\n".join(md))
-    return path
+    return [path, *paths]

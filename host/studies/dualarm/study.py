@@ -73,12 +73,13 @@ class DualArmResult:
     manipulability_min: float
     manipulability_max: float
     contact_force_mean_n: float
+    wire: bool = False
     records: dict = field(repr=False, default_factory=dict)
 
     def summary(self) -> dict:
         """The scalar fields, JSON-ready (a stiffness not measured, as in a run that ends before
         the first steady interval, is None)."""
-        keys = ("set_no", "duration_s", "desired_stiffness_n_m", "realized_stiffness_n_m",
+        keys = ("set_no", "wire", "duration_s", "desired_stiffness_n_m", "realized_stiffness_n_m",
                 "stiffness_error_pct", "rms_error_m", "rms_error_deg", "impedance_error_rms_n",
                 "impedance_error_rms_raw_n",
                 "manipulability_min", "manipulability_max", "contact_force_mean_n")
@@ -213,7 +214,9 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
             rec["q"][j], rec["tau"][j], rec["xd_true"][j], rec["contact_n"][j] = arms.truth()
     finally:
         arms.close()
-    return _measure(set_no, impedance, task, setup, rec, duration_s)
+    res = _measure(set_no, impedance, task, setup, rec, duration_s)
+    res.wire = wire
+    return res
 
 
 def _measure(set_no, impedance, task, setup, rec, duration_s) -> DualArmResult:
