@@ -91,6 +91,7 @@ class StepLog:
     f_R: np.ndarray        # wrench on the tool, Sigma_R, at the tool point
     h_hat: np.ndarray      # TDE estimate (eq. 8)
     J: np.ndarray          # J_R at q
+    ref: Reference         # the desired motion at this step
 
 
 class RelativeImpedanceController:
@@ -168,6 +169,6 @@ class RelativeImpedanceController:
         tau = h_hat + self.m_bar * qdd_star                                       # eq. 12
         if self.tau_max is not None:
             tau = np.clip(tau, -self.tau_max, self.tau_max)
-        self.last = StepLog(st.p, rpy(st.R), e, f_R, h_hat, J)
+        self.last = StepLog(st.p, rpy(st.R), e, f_R, h_hat, J, ref)
         self._t, self._q, self._qd, self._tau, self._J = float(t), q, qd, tau, J
         return tau

@@ -105,6 +105,7 @@ class DualArmPlant:
         A_inv = np.linalg.inv(M / self.h + np.diag(self.setup.viscous_Nm_s_rad))
         st = self.contact.refresh(self.q, kin)
         self._A_inv = A_inv
+        self._held_cache = {}
         self._P = A_inv @ M / self.h                  # qd1 = P qd0 + A^-1 (forces)
         self._bias = pair.bias(kin, self.qd.reshape(2, -1)).ravel()
         self._g_contact = A_inv @ st.J[2]             # A^-1 J_R,Z^T per newton of f_n
@@ -131,19 +132,30 @@ class DualArmPlant:
         self.q = self.q + self.h * v1
         self.qd = v1
 
+    def _held(self, held) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(S, (A^-1_SS)^-1, A^-1_:S) for the held set S: a set stays the same over many steps,
+        and A^-1 over a refresh, so each set's inverse is formed once per refresh."""
+        key = held.tobytes()
+        entry = self._held_cache.get(key)
+        if entry is None:
+            S = np.flatnonzero(held)
+            entry = (S, np.linalg.inv(self._A_inv[np.ix_(S, S)]), self._A_inv[:, S])
+            self._held_cache[key] = entry
+        return entry
+
     def _stick(self, base, f, held) -> np.ndarray:
         """qd1 with the joints in `held` stopped by friction up to F_s; those that need more break
         away (module docstring)."""
         A_inv, fs = self._A_inv, self.setup.stiction_Nm
         while True:  # each pass stops or frees at least one joint
-            S = np.flatnonzero(held)
             free = base + A_inv @ f
-            if S.size == 0:
+            if not held.any():
                 return free
-            lam = np.linalg.solve(A_inv[np.ix_(S, S)], -free[S])
+            S, inv_SS, A_S = self._held(held)
+            lam = -(inv_SS @ free[S])
             slip = np.abs(lam) > fs[S]
             if not slip.any():
-                v1 = free + A_inv[:, S] @ lam
+                v1 = free + A_S @ lam
                 v1[S] = 0.0
                 return v1
             go = S[slip]

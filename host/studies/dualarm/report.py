@@ -158,3 +158,10 @@ def write_report(results, out_dir) -> list[Path]:
     path = out / "report.md"
     path.write_text("\n".join(md))
     return [path, *paths]
+
+
+def run_beside(set_no: int = 1, **options) -> list[DualArmResult]:
+    """Set set_no model only and over the wire, in two processes: [model, wire]."""
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        futures = [pool.submit(run_dualarm, set_no, wire=w, **options) for w in (False, True)]
+        return [f.result() for f in futures]

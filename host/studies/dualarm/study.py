@@ -196,8 +196,8 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
         gravity_m_s2=setup.pair.gravity, **{"gamma": STUDY_GAMMA, **controller_options})
     pre, steps = int(round(settle_s / L)), int(round(duration_s / L))
     rec = {k: np.empty((steps, n)) for k, n in
-           (("p", 3), ("p_d", 3), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6), ("q", 12),
-            ("tau", 12))}
+           (("p", 3), ("p_d", 3), ("v_d", 6), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6),
+            ("q", 12), ("tau", 12))}
     rec["t"] = np.arange(1, steps + 1) * L
     rec["contact_n"] = np.empty(steps)
     try:
@@ -210,22 +210,21 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
             log = ctrl.last
             rec["p"][j], rec["rpy"][j], rec["e"][j], rec["f_R"][j] = (log.p, log.rpy, log.e,
                                                                       log.f_R)
-            rec["p_d"][j] = task(t).p
+            rec["p_d"][j], rec["v_d"][j] = log.ref.p, log.ref.v
             rec["q"][j], rec["tau"][j], rec["xd_true"][j], rec["contact_n"][j] = arms.truth()
     finally:
         arms.close()
-    res = _measure(set_no, impedance, task, setup, rec, duration_s)
+    res = _measure(set_no, impedance, setup, rec, duration_s)
     res.wire = wire
     return res
 
 
-def _measure(set_no, impedance, task, setup, rec, duration_s) -> DualArmResult:
+def _measure(set_no, impedance, setup, rec, duration_s) -> DualArmResult:
     t = rec["t"]
     e = rec["e"]
     rpy_err = rec["rpy"] - np.array(ORIENTATION_RPY)
     rpy_err = np.angle(np.exp(1j * rpy_err))
-    v_d = np.array([task(ti).v for ti in t])
-    de = v_d - rec["xd_true"]
+    de = rec["v_d"] - rec["xd_true"]
     dde = np.gradient(de[:, 2], t)
     sigma_raw = impedance_error(impedance, 2, e[:, 2], de[:, 2], dde, rec["f_R"][:, 2])
     b, a = butter(2, SIGMA_BAND_HZ / (0.5 / PERIOD_S))
