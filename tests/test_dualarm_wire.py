@@ -3,11 +3,13 @@ boards in Current mode through their wire bytes (host/studies/dualarm/wire.py, r
 the study's entry (OPTIONS, run, figures) as `hilbridge study dualarm` uses it."""
 
 import argparse
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from host.cli.command import json_text
+from host.cli import main
 from host.studies.dualarm import entry
 from host.studies.dualarm.arms import load_setup
 from host.studies.dualarm.controller import IMPEDANCE_SETS
@@ -56,19 +58,32 @@ def test_over_the_wire_the_tool_reaches_the_plate_and_tracks(setup):
     assert res.wire and res.summary()["wire"] is True
 
 
-def test_the_study_entry_gives_the_issue_s_json_keys():
-    res = entry.run(set_no=2, duration_s=0.05)
-    figures = res.figures
-    assert SUMMARY_KEYS <= set(figures)
-    assert figures["desired_stiffness_n_m"] == 500.0
-    assert figures["realized_stiffness_n_m"] is None         # no steady interval in 0.05 s
-    assert len(figures["rms_error_m"]) == 3 and len(figures["rms_error_deg"]) == 3
-    assert figures["goals"]["stiffness_within_0.5_pct"] is None
-    assert res.ok
-    assert '"realized_stiffness_n_m": null' in json_text(figures)
-
-
 @pytest.mark.parametrize("text", ["0", "-1", "67", "x"])
 def test_the_study_refuses_a_duration_outside_the_task(text):
     with pytest.raises(argparse.ArgumentTypeError, match="66|seconds"):
         entry.duration_s(text)
+
+
+def test_study_cli_json_report_and_bad_options(tmp_path, capsys):
+    """`hilbridge study dualarm --set 2 --duration 0.05 --json --report DIR`: the issue's keys
+    (no stiffness: no steady interval in 0.05 s, so that goal is not judged), the report's
+    figures written; bad options are one line and exit 2."""
+    rc = main(["study", "dualarm", "--set", "2", "--duration", "0.05", "--json", "--report",
+               str(tmp_path)])
+    text = capsys.readouterr().out
+    out = json.loads(text)
+    assert rc == 0 and out["wire"] is False and SUMMARY_KEYS <= set(out)
+    assert out["desired_stiffness_n_m"] == 500.0
+    assert out["realized_stiffness_n_m"] is None and '"realized_stiffness_n_m": null' in text
+    assert out["goals"]["stiffness_within_0.5_pct"] is None
+    assert out["goals"]["rms_errors_within_paper"]
+    assert len(out["rms_error_m"]) == 3 and len(out["rms_error_deg"]) == 3
+    assert out["rms_error_m"][2] < 1e-4                 # the first 0.05 s hold their pose
+    assert sorted(Path(p).name for p in out["report"]) == [
+        "report.md", "set2_errors.png", "set2_path.png", "z_force_sigma.png"]
+    for args, expected in ((["--set", "4"], "invalid choice"), (["--duration", "70"], "66")):
+        with pytest.raises(SystemExit) as stop:
+            main(["study", "dualarm", *args])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and expected in err[0]

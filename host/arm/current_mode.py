@@ -62,13 +62,15 @@ def send_currents(dev: Device, currents_ma: Mapping[int, int]) -> None:
 
 def enter_current_mode(dev: Device, ids: Sequence[int], drives: Sequence[Drive],
                        limits_ma: Sequence[int], initial_ma: Sequence[int],
-                       watchdog_s: float | None = 0.1) -> None:
+                       watchdog_s: float | None = 0.1, *, pole: float = CURRENT_LOOP_POLE,
+                       tick_s: float = CONTROL_TICK_S) -> None:
     """Each axis to Current mode with its drive's current-loop gains and its Current Limit
     (EEPROM: torque off for it), Goal Current = initial_ma (e.g. the gravity currents where the
     arm is, so it holds when torque comes on), the bus watchdog set (None: left as it is), and
-    torque on. The torque is off for the few packets of the switch: an arm sags there."""
+    torque on; the current PI by the design rule for a closed-loop pole at `pole` per control
+    tick of tick_s. The torque is off for the few packets of the switch: an arm sags there."""
     for i, drive, limit, start in zip(ids, drives, limits_ma, initial_ma, strict=True):
-        ki, kp = current_pi_items(drive)
+        ki, kp = current_pi_items(drive, pole, tick_s)
         axis = dev.axis(i)
         axis.disable()
         for item, value in ((ct.OPERATING_MODE, MODES["current"]), (ct.CURRENT_LIMIT, limit),

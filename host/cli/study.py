@@ -1,6 +1,7 @@
 """`hilbridge study NAME [OPTIONS]`: a study's batch run and its figures.
 
     hilbridge study teach [--wire [--realtime]] [--plain] [--report DIR] [--json]
+    hilbridge study dualarm [--set 1|2|3] [--wire] [--duration S] [--report DIR] [--json]
 
 STUDIES is the registry: a study is one entry (name: module, summary), its module imported only
 when it runs. The module gives OPTIONS, a tuple of (flags, argparse keyword arguments) for its
@@ -31,6 +32,9 @@ class StudyInfo:
 STUDIES: dict[str, StudyInfo] = {
     "teach": StudyInfo("host.studies.teach", "seed 000's teach-by-hand scenario: reaction force "
                                              "and position error (Fig. 4-6)"),
+    "dualarm": StudyInfo("host.studies.dualarm.entry",
+                         "seed 002's dual-arm writing task: relative impedance with TDE, realized "
+                         "stiffness, RMS errors (Table III, Fig. 9-15)"),
 }
 
 

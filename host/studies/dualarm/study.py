@@ -51,6 +51,10 @@ MANIPULABILITY_EVERY_S = 0.05
 # raw impedance error) doubles from its least value at Gamma ~ 450 (docs/dualarm.md, the sweeps);
 # 300 stays a factor 1.5 below that onset. gamma=GAMMA runs the printed value.
 STUDY_GAMMA = (300.0,) * 6
+# The same rule over the wire (docs/dualarm.md): the bus's exchange puts ~0.5 ms between the
+# encoders' sample and the torque, and the loop chatters from Gamma ~ 250 (raw jitter doubled at
+# 200); 120 is where it is least, 2x below the onset.
+WIRE_GAMMA = (120.0,) * 6
 SIGMA_BAND_HZ = 20.0
 # arm B's IK start towards the task's first pose (elbow up, wrist flipped: the branch the
 # placement in arms.toml was chosen on)
@@ -166,8 +170,8 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
     paper's record starts with the arms under control); only 0 .. duration_s is recorded.
     wire: the controller drives two emulated 6-axis boards in Current mode through their wires
     (wire.py, rig.py) instead of the model-only plant (plant_step_s and refresh_steps are the
-    model's). controller_options go to RelativeImpedanceController (m_bar, gamma,
-    analytic_jdot)."""
+    model's), with WIRE_GAMMA unless gamma is given. controller_options go to
+    RelativeImpedanceController (m_bar, gamma, analytic_jdot)."""
     if set_no not in IMPEDANCE_SETS:
         raise ValueError(f"impedance set {set_no} is not one of Table II's "
                          f"{', '.join(map(str, IMPEDANCE_SETS))}")
@@ -193,7 +197,8 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
     ctrl = RelativeImpedanceController(
         model, task, impedance, tau_max_Nm=setup.tau_max_Nm,
         payload=Payload(setup.plate.mass_kg, tuple(setup.plate.com_m)),
-        gravity_m_s2=setup.pair.gravity, **{"gamma": STUDY_GAMMA, **controller_options})
+        gravity_m_s2=setup.pair.gravity,
+        **{"gamma": WIRE_GAMMA if wire else STUDY_GAMMA, **controller_options})
     pre, steps = int(round(settle_s / L)), int(round(duration_s / L))
     rec = {k: np.empty((steps, n)) for k, n in
            (("p", 3), ("p_d", 3), ("v_d", 6), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6),

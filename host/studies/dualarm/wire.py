@@ -22,38 +22,18 @@ import math
 import numpy as np
 
 from host import control_table as ct
+from host.arm.current_mode import enter_current_mode, send_currents
 from host.dynamixel.client import DynamixelClient
+from host.dynamixel.device import DynamixelDevice
 from host.studies.dualarm.arms import DualArmSetup
 from host.studies.dualarm.rig import AMP_A_PER_V
 from host.tuning.lockstep import LockstepTransport
-from motor_models.dc_motor import Drive
 
 LINK_BAUD = 4_000_000          # Baud Rate (8) = 6; 0.36 ms of a period's exchange per bus
 BAUD_ITEM = 6
 CURRENT_LOOP_POLE = 0.25       # per tick: 94 % of a step within two ticks (docs/current-mode.md)
-PWM_MAX = 885
 REPLY_TIMEOUT_S = 0.01
-
-
-def current_pi_items(drive: Drive, pole: float = CURRENT_LOOP_POLE,
-                     tick_s: float = 1e-3) -> tuple[int, int]:
-    """(Current I Gain (92), Current P Gain (94)) by docs/current-mode.md's design rule:
-    Kp + Ki T = (1 - p) / ((1 - a) g),  Kp = a (Kp + Ki T),  a = exp(-T R / L),
-    g = V_supply / 885 / R mA per PWM."""
-    m = drive.motor
-    a = math.exp(-tick_s * m.R_ohm / m.L_H)
-    g = m.V_supply_V / PWM_MAX / m.R_ohm * 1000.0
-    total = (1.0 - pole) / ((1.0 - a) * g)
-    return (round((1.0 - a) * total / tick_s / ct.CURRENT_I_GAIN.scale),
-            round(a * total / ct.CURRENT_P_GAIN.scale))
-
-
-def bemf_gain_item(drive: Drive) -> int:
-    """Back-EMF Gain (96): Kff = Ke / (counts per rad) * 885 / V_supply PWM s/count."""
-    m = drive.motor
-    counts_per_rad = drive.encoder.counts_per_rev / (2 * math.pi)
-    return round(m.Ke_V_s_per_rad / counts_per_rad * PWM_MAX / m.V_supply_V
-                 / ct.BACK_EMF_GAIN.scale)
+WATCHDOG_S = 0.1               # the boards stop their motors when the host is silent this long
 
 
 class WireArms:
@@ -82,20 +62,16 @@ class WireArms:
 
     def configure(self) -> None:
         """Each board to LINK_BAUD, its axes to Current mode (Operating Mode 0) with their
-        drive's current-loop gains and the Current Limit, Goal Current 0, torque on. The arms
-        are unpowered for the few ms this takes."""
-        for c in self.clients:
-            c.write_item(self.ids[0], ct.BAUD_RATE, BAUD_ITEM)
+        drive's current-loop gains (host.arm.current_mode) and the Current Limit, Goal Current
+        0, the bus watchdog, torque on. The arms are unpowered for the few ms this takes."""
+        self.devices = []
         for b, c in enumerate(self.clients):
-            for i in self.ids:
-                drive = self.drives[b * self.n + i - 1]
-                ki, kp = current_pi_items(drive, CURRENT_LOOP_POLE, self.tick_s)
-                for item, value in ((ct.OPERATING_MODE, 0), (ct.CURRENT_LIMIT, self.limit_mA),
-                                    (ct.CURRENT_I_GAIN, ki), (ct.CURRENT_P_GAIN, kp),
-                                    (ct.BACK_EMF_GAIN, bemf_gain_item(drive)),
-                                    (ct.GOAL_CURRENT, 0)):
-                    c.write_item(i, item, item.check(int(value)))
-            c.sync_write_item(ct.TORQUE_ENABLE, dict.fromkeys(self.ids, 1))
+            c.write_item(self.ids[0], ct.BAUD_RATE, BAUD_ITEM)
+            dev = DynamixelDevice(c, ids=self.ids)
+            enter_current_mode(dev, self.ids, self.drives[b * self.n:(b + 1) * self.n],
+                               [self.limit_mA] * self.n, [0] * self.n, watchdog_s=WATCHDOG_S,
+                               pole=CURRENT_LOOP_POLE, tick_s=self.tick_s)
+            self.devices.append(dev)
 
     def now(self) -> float:
         return self.clock.now()
@@ -120,9 +96,8 @@ class WireArms:
     def send(self, tau) -> np.ndarray:
         """Goal Currents for the torques tau (N m, 12); returns the torques they command."""
         mA = np.clip(np.round(np.asarray(tau) * self.mA_per_Nm), -self.limit_mA, self.limit_mA)
-        for b, c in enumerate(self.clients):
-            c.sync_write_item(ct.GOAL_CURRENT, {i: int(mA[b * self.n + i - 1])
-                                                for i in self.ids})
+        for b, dev in enumerate(self.devices):
+            send_currents(dev, {i: int(mA[b * self.n + i - 1]) for i in self.ids})
         return mA / self.mA_per_Nm
 
 
