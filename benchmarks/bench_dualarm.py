@@ -1,10 +1,16 @@
-"""Dual-arm study (seed 002, host/studies/dualarm): how fast the model-only 66 s writing task runs.
+"""Dual-arm study (seed 002, host/studies/dualarm): how fast the 66 s writing task runs, model
+only and over the wire.
 
 - dualarm_task_sim_per_wall: simulated seconds per wall second of run_dualarm(1) over the whole
   66 s task (plant at 0.5 ms, M(q) and bias every 4 ms, controller at 2 ms; the 1 s settle
   before t = 0 counts as simulated time), and its CPU-clock twin.
+- dualarm_wire_task_sim_per_wall (and _cpu): the same task over the wire, run_dualarm(1,
+  wire=True): two emulated 6-axis boards (firmware at 5 kHz, arm plants at 100 us, the
+  plate's contact every 0.5 ms), the host's SYNC_READ / SYNC_WRITE through their wire bytes.
+  The two runs go side by side in two processes of the same run (their ratio is the figure
+  to read on a shared machine).
 - baseline, same run: the plant alone replaying the torques the controller sent
-  (dualarm_plant_sim_per_wall), and the controller's share of the task's time.
+  (dualarm_plant_sim_per_cpu), and the controller's share of the task's CPU time.
 - dualarm_pair_dynamics_us: M(q) and C qd + G of both arms in one pass (pair.py) beside
   motor_models.dynamics (mass_matrix + inverse_dynamics per arm): the reason pair.py exists.
 """
@@ -12,14 +18,14 @@
 from __future__ import annotations
 
 import statistics
-import time
 
 import numpy as np
 
 from host.studies.dualarm.arms import load_setup
 from host.studies.dualarm.controller import PERIOD_S
 from host.studies.dualarm.plant import DualArmPlant
-from host.studies.dualarm.study import initial_configuration, run_dualarm
+from host.studies.dualarm.report import run_beside
+from host.studies.dualarm.study import initial_configuration
 from host.studies.dualarm.task import joy_task
 from motor_models.dynamics import inverse_dynamics, mass_matrix
 from sim_device.bench import cpu_clock
@@ -57,18 +63,20 @@ def dynamics_figures(setup) -> list[tuple[str, float, str]]:
             ("dualarm_pair_dynamics_speedup", b / a, "x")]
 
 
-def run() -> list[tuple[str, float, str]]:
+def task_runs(setup):
+    """run_dualarm(1) model only and over the wire, side by side: [model, wire]."""
+    return run_beside(1, setup=setup)
+
+
+def run(results=None) -> list[tuple[str, float, str]]:
     setup = load_setup()
     figures = dynamics_figures(setup)
-    settle_s = 1.0
-    w0, c0 = time.perf_counter(), cpu_clock()
-    res = run_dualarm(1, setup=setup, settle_s=settle_s)
-    task_wall, task_cpu = time.perf_counter() - w0, cpu_clock() - c0
-    sim_s = res.duration_s + settle_s
+    model, wire = task_runs(setup) if results is None else results
     task = joy_task(setup.plate.surface_z_m)
     plant = DualArmPlant(setup, initial_configuration(setup, task))
-    taus = res.records["tau"]
-    w0 = time.perf_counter()
+    taus = model.records["tau"]
+    settle_s = model.settle_s
+    c0 = cpu_clock()
     for _ in range(int(round(settle_s / PERIOD_S))):     # the settle's share, first torques held
         plant.apply(taus[0])
         plant.advance(PERIOD_S)
@@ -77,13 +85,18 @@ def run() -> list[tuple[str, float, str]]:
         plant.advance(PERIOD_S)
         plant.encoders()
         plant.sensor()
-    plant_wall = time.perf_counter() - w0
+    plant_cpu = cpu_clock() - c0
+    sim_s = model.duration_s + settle_s
     figures += [
-        ("dualarm_task_sim_per_wall", sim_s / task_wall, "sim s / wall s"),
-        ("dualarm_task_sim_per_cpu", sim_s / task_cpu, "sim s / CPU s"),
-        ("dualarm_plant_sim_per_wall", sim_s / plant_wall, "sim s / wall s"),
-        ("dualarm_controller_share", 1.0 - plant_wall / task_wall, "of the task's wall time"),
-        ("dualarm_task_wall_s", task_wall, "s"),
+        ("dualarm_task_sim_per_wall", sim_s / model.wall_s, "sim s / wall s"),
+        ("dualarm_task_sim_per_cpu", sim_s / model.cpu_s, "sim s / CPU s"),
+        ("dualarm_wire_task_sim_per_wall", sim_s / wire.wall_s, "sim s / wall s"),
+        ("dualarm_wire_task_sim_per_cpu", sim_s / wire.cpu_s, "sim s / CPU s"),
+        ("dualarm_wire_over_model_cpu", wire.cpu_s / model.cpu_s, "x"),
+        ("dualarm_plant_sim_per_cpu", sim_s / plant_cpu, "sim s / CPU s"),
+        ("dualarm_controller_share", 1.0 - plant_cpu / model.cpu_s, "of the task's CPU time"),
+        ("dualarm_task_wall_s", model.wall_s, "s"),
+        ("dualarm_wire_task_wall_s", wire.wall_s, "s"),
     ]
     return figures
 

@@ -19,6 +19,7 @@ Measures (all over 0 .. duration, sampled every control period):
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,6 +79,9 @@ class DualArmResult:
     manipulability_max: float
     contact_force_mean_n: float
     wire: bool = False
+    settle_s: float = 0.0
+    wall_s: float = 0.0       # the run's loop, wall clock and this thread's CPU (not in summary())
+    cpu_s: float = 0.0
     records: dict = field(repr=False, default_factory=dict)
 
     def summary(self) -> dict:
@@ -205,6 +209,7 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
             ("q", 12), ("tau", 12))}
     rec["t"] = np.arange(1, steps + 1) * L
     rec["contact_n"] = np.empty(steps)
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
     try:
         ctrl.reset(-pre * L, arms.start())
         for j in range(-pre, steps):
@@ -219,8 +224,9 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool 
             rec["q"][j], rec["tau"][j], rec["xd_true"][j], rec["contact_n"][j] = arms.truth()
     finally:
         arms.close()
+    wall_s, cpu_s = time.perf_counter() - wall0, time.thread_time() - cpu0
     res = _measure(set_no, impedance, setup, rec, duration_s)
-    res.wire = wire
+    res.wire, res.settle_s, res.wall_s, res.cpu_s = wire, pre * L, wall_s, cpu_s
     return res
 
 
