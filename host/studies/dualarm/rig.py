@@ -19,10 +19,11 @@ k_v V at the joint): a DC motor per joint behind its Table I gear ratio N, drive
 firmware's current loop, with
     Kt = k_v / (N * AMP_A_PER_V),   Ke = Kt (SI),   efficiency 1,
 so a Goal Current of i mA is the torque k_v V of a command V = i / AMP_A_PER_V / 1000 volts; the
-+-10 V range is +-10 A, the Current Limit. The winding (R, L, supply) is assumed: L/R = 0.1 ms is
-far below the 1 ms tick, so the current loop sees a static 1/R plus the back-EMF (docs/
-current-mode.md) and settles within a tick. Rotor inertia, viscous and Coulomb friction are the
-study's (arms.toml), moved to the motor shaft (b / N^2, F_c / N); the board's plant has no
++-10 V range is +-10 A, the Current Limit. The winding (R, L, supply) is assumed: L/R = 0.1 ms,
+half the boards' 5 kHz tick (CONTROL_HZ), which the current PI's zero cancels by the design rule
+of docs/current-mode.md; the loop then settles in about two ticks. At 1 or 2 kHz the TDE loop
+chatters over the wire (docs/dualarm.md, the sweep). Rotor inertia, viscous and Coulomb friction
+are the study's (arms.toml), moved to the motor shaft (b / N^2, F_c / N); the board's plant has no
 stiction above Coulomb nor a Stribeck curve (csrc/arm.h: a held shaft breaks away at F_c).
 """
 
