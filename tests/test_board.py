@@ -194,8 +194,8 @@ def test_paced_uart_takes_the_wire_time():
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"axes": 0}, "axes must be 1..3"),
-    ({"axes": 4}, "axes must be 1..3"),
+    ({"axes": 0}, "axes must be 1..6"),
+    ({"axes": 7}, "axes must be 1..6"),
     ({"motor": "no-such-motor"}, "unknown motor preset"),
     ({"motor": ["seed004", "faulhaber-1331t012sr", "seed004"]}, "one supply voltage"),
     ({"motor": ["seed004"]}, "3 axes but 1 motors"),
