@@ -60,12 +60,18 @@ COMMANDS: dict[str, CommandInfo] = {
     "emulate": CommandInfo("host.cli.emulate", "Emulate", "serve the virtual board on a pty"),
     "eds": CommandInfo("host.cli.eds", "Eds",
                        "write the axis' CANopen EDS (CiA 306) to stdout or a file"),
+    "sniff": CommandInfo("host.cli.sniff", "Sniff",
+                         "decode every packet and CAN frame between a program and a device"),
+    "proxy": CommandInfo("host.cli.proxy", "Proxy",
+                         "a pty in front of a device that records its traffic to a trace"),
+    "replay": CommandInfo("host.cli.replay", "Replay",
+                          "replay a recorded trace and compare the answers"),
     "impedance": CommandInfo("host.cli.impedance", "Impedance",
                              "move the end effector under impedance control (Current mode)"),
     "teach": CommandInfo("host.cli.teach", "Teach",
                          "teach by hand: record points where the arm rests, play them back"),
     "study": CommandInfo("host.cli.study", "Study",
-                         "run a study (teach, ...) and print or plot its figures"),
+                         "run a study (teach, bees, energy, montecarlo): its figures, plots"),
 }
 
 

@@ -1,6 +1,9 @@
 """`hilbridge study NAME [OPTIONS]`: a study's batch run and its figures.
 
     hilbridge study teach [--wire [--realtime]] [--plain] [--report DIR] [--json]
+    hilbridge study bees [--function F] [--iterations N] [--executor E] [--report DIR] [--json]
+    hilbridge study energy [--gains table4|bees|FILE] [--wire F] [--report DIR] [--json]
+    hilbridge study montecarlo (--robot R --joint N | --motor M) [--samples N] [--json]
     hilbridge study dualarm [--set 1|2|3] [--wire] [--duration S] [--report DIR] [--json]
 
 STUDIES is the registry: a study is one entry (name: module, summary), its module imported only
@@ -32,6 +35,12 @@ class StudyInfo:
 STUDIES: dict[str, StudyInfo] = {
     "teach": StudyInfo("host.studies.teach", "seed 000's teach-by-hand scenario: reaction force "
                                              "and position error (Fig. 4-6)"),
+    "bees": StudyInfo("host.cli.study_bees", "the Bees Algorithm on seed 001's problem beside "
+                                             "differential evolution (Table 4, Fig. 5)"),
+    "energy": StudyInfo("host.cli.study_energy", "the energy each trajectory function costs, the "
+                                                 "model and the wire (Table 5, Fig. 7-8)"),
+    "montecarlo": StudyInfo("host.cli.study_montecarlo", "a gain set's step over a spread of "
+                                                         "perturbed plants (lockstep)"),
     "dualarm": StudyInfo("host.studies.dualarm.entry",
                          "seed 002's dual-arm writing task: relative impedance with TDE, realized "
                          "stiffness, RMS errors (Table III, Fig. 9-15)"),
