@@ -4,6 +4,7 @@
     hilbridge study bees [--function F] [--iterations N] [--executor E] [--report DIR] [--json]
     hilbridge study energy [--gains table4|bees|FILE] [--wire F] [--report DIR] [--json]
     hilbridge study montecarlo (--robot R --joint N | --motor M) [--samples N] [--json]
+    hilbridge study dualarm [--set 1|2|3] [--wire] [--duration S] [--report DIR] [--json]
 
 STUDIES is the registry: a study is one entry (name: module, summary), its module imported only
 when it runs. The module gives OPTIONS, a tuple of (flags, argparse keyword arguments) for its
@@ -40,6 +41,9 @@ STUDIES: dict[str, StudyInfo] = {
                                                  "model and the wire (Table 5, Fig. 7-8)"),
     "montecarlo": StudyInfo("host.cli.study_montecarlo", "a gain set's step over a spread of "
                                                          "perturbed plants (lockstep)"),
+    "dualarm": StudyInfo("host.studies.dualarm.entry",
+                         "seed 002's dual-arm writing task: relative impedance with TDE, realized "
+                         "stiffness, RMS errors (Table III, Fig. 9-15)"),
 }
 
 

@@ -19,6 +19,7 @@ Measures (all over 0 .. duration, sampled every control period):
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,10 @@ MANIPULABILITY_EVERY_S = 0.05
 # raw impedance error) doubles from its least value at Gamma ~ 450 (docs/dualarm.md, the sweeps);
 # 300 stays a factor 1.5 below that onset. gamma=GAMMA runs the printed value.
 STUDY_GAMMA = (300.0,) * 6
+# The same rule over the wire (docs/dualarm.md): the bus's exchange puts ~0.5 ms between the
+# encoders' sample and the torque, and the loop chatters from Gamma ~ 250 (raw jitter doubled at
+# 200); 120 is where it is least, 2x below the onset.
+WIRE_GAMMA = (120.0,) * 6
 SIGMA_BAND_HZ = 20.0
 # arm B's IK start towards the task's first pose (elbow up, wrist flipped: the branch the
 # placement in arms.toml was chosen on)
@@ -73,12 +78,16 @@ class DualArmResult:
     manipulability_min: float
     manipulability_max: float
     contact_force_mean_n: float
+    wire: bool = False
+    settle_s: float = 0.0
+    wall_s: float = 0.0       # the run's loop, wall clock and this thread's CPU (not in summary())
+    cpu_s: float = 0.0
     records: dict = field(repr=False, default_factory=dict)
 
     def summary(self) -> dict:
         """The scalar fields, JSON-ready (a stiffness not measured, as in a run that ends before
         the first steady interval, is None)."""
-        keys = ("set_no", "duration_s", "desired_stiffness_n_m", "realized_stiffness_n_m",
+        keys = ("set_no", "wire", "duration_s", "desired_stiffness_n_m", "realized_stiffness_n_m",
                 "stiffness_error_pct", "rms_error_m", "rms_error_deg", "impedance_error_rms_n",
                 "impedance_error_rms_raw_n",
                 "manipulability_min", "manipulability_max", "contact_force_mean_n")
@@ -129,14 +138,44 @@ def _rms(x, axis=0):
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
 
-def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, plant_step_s: float = 0.5e-3,
-                refresh_steps: int = 8, settle_s: float = 1.0, setup: DualArmSetup | None = None,
-                task: WritingTask | None = None, **controller_options) -> DualArmResult:
+class ModelArms:
+    """The model-only arms for run_dualarm's loop: the plant stepped a period per sample."""
+
+    def __init__(self, plant: DualArmPlant, period_s: float):
+        self.plant, self.period_s = plant, period_s
+
+    def start(self) -> np.ndarray:
+        return self.plant.encoders()
+
+    def sample(self) -> tuple[np.ndarray, np.ndarray]:
+        """The encoders and the F/T reading one period on."""
+        self.plant.advance(self.period_s)
+        return self.plant.encoders(), self.plant.sensor()
+
+    def apply(self, tau) -> None:
+        self.plant.apply(tau)
+
+    def truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """True q, the drives' torques, the true relative twist and the contact force."""
+        p = self.plant
+        return p.q, p.tau, p.relative_twist(), p.contact_N
+
+    def close(self) -> None:
+        pass
+
+
+def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, wire: bool = False,
+                plant_step_s: float = 0.5e-3, refresh_steps: int = 8, settle_s: float = 1.0,
+                setup: DualArmSetup | None = None, task: WritingTask | None = None,
+                **controller_options) -> DualArmResult:
     """Seed 002's writing experiment with impedance set `set_no` (Table II) for duration_s
     (default the whole 66 s task). The controller takes over the arms at rest (tau = 0) at
     t = -settle_s and holds the task's first pose until the task clock starts at t = 0 (the
     paper's record starts with the arms under control); only 0 .. duration_s is recorded.
-    controller_options go to RelativeImpedanceController (m_bar, gamma, analytic_jdot)."""
+    wire: the controller drives two emulated 6-axis boards in Current mode through their wires
+    (wire.py, rig.py) instead of the model-only plant (plant_step_s and refresh_steps are the
+    model's), with WIRE_GAMMA unless gamma is given. controller_options go to
+    RelativeImpedanceController (m_bar, gamma, analytic_jdot)."""
     if set_no not in IMPEDANCE_SETS:
         raise ValueError(f"impedance set {set_no} is not one of Table II's "
                          f"{', '.join(map(str, IMPEDANCE_SETS))}")
@@ -149,45 +188,54 @@ def run_dualarm(set_no: int = 1, duration_s: float | None = None, *, plant_step_
         raise ValueError(f"settle time must not be negative, not {settle_s:g} s")
     impedance = IMPEDANCE_SETS[set_no]
     q0 = initial_configuration(setup, task)
-    plant = DualArmPlant(setup, q0, step_s=plant_step_s, refresh_steps=refresh_steps)
+    L = PERIOD_S
+    if wire:
+        from host.studies.dualarm.wire import wired_arms
+
+        arms = wired_arms(setup, q0, L)
+    else:
+        arms = ModelArms(DualArmPlant(setup, q0, step_s=plant_step_s,
+                                      refresh_steps=refresh_steps), L)
     model = RelativeKinematics(ArmPair(setup.pair.chains, setup.pair.bases,
                                        gravity_m_s2=setup.pair.gravity))
     ctrl = RelativeImpedanceController(
         model, task, impedance, tau_max_Nm=setup.tau_max_Nm,
         payload=Payload(setup.plate.mass_kg, tuple(setup.plate.com_m)),
-        gravity_m_s2=setup.pair.gravity, **{"gamma": STUDY_GAMMA, **controller_options})
-    L = PERIOD_S
+        gravity_m_s2=setup.pair.gravity,
+        **{"gamma": WIRE_GAMMA if wire else STUDY_GAMMA, **controller_options})
     pre, steps = int(round(settle_s / L)), int(round(duration_s / L))
-    ctrl.reset(-pre * L, plant.encoders())
     rec = {k: np.empty((steps, n)) for k, n in
-           (("p", 3), ("p_d", 3), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6), ("q", 12),
-            ("tau", 12))}
+           (("p", 3), ("p_d", 3), ("v_d", 6), ("rpy", 3), ("e", 6), ("f_R", 6), ("xd_true", 6),
+            ("q", 12), ("tau", 12))}
     rec["t"] = np.arange(1, steps + 1) * L
     rec["contact_n"] = np.empty(steps)
-    for j in range(-pre, steps):
-        plant.advance(L)
-        t = (j + 1) * L
-        tau = ctrl.step(t, plant.encoders(), plant.sensor())
-        plant.apply(tau)
-        if j < 0:
-            continue
-        log = ctrl.last
-        rec["p"][j], rec["rpy"][j], rec["e"][j], rec["f_R"][j] = log.p, log.rpy, log.e, log.f_R
-        rec["p_d"][j] = task(t).p
-        rec["xd_true"][j] = plant.relative_twist()
-        rec["q"][j] = plant.q
-        rec["tau"][j] = plant.tau
-        rec["contact_n"][j] = plant.contact_N
-    return _measure(set_no, impedance, task, setup, rec, duration_s)
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
+    try:
+        ctrl.reset(-pre * L, arms.start())
+        for j in range(-pre, steps):
+            t = (j + 1) * L
+            arms.apply(ctrl.step(t, *arms.sample()))
+            if j < 0:
+                continue
+            log = ctrl.last
+            rec["p"][j], rec["rpy"][j], rec["e"][j], rec["f_R"][j] = (log.p, log.rpy, log.e,
+                                                                      log.f_R)
+            rec["p_d"][j], rec["v_d"][j] = log.ref.p, log.ref.v
+            rec["q"][j], rec["tau"][j], rec["xd_true"][j], rec["contact_n"][j] = arms.truth()
+    finally:
+        arms.close()
+    wall_s, cpu_s = time.perf_counter() - wall0, time.thread_time() - cpu0
+    res = _measure(set_no, impedance, setup, rec, duration_s)
+    res.wire, res.settle_s, res.wall_s, res.cpu_s = wire, pre * L, wall_s, cpu_s
+    return res
 
 
-def _measure(set_no, impedance, task, setup, rec, duration_s) -> DualArmResult:
+def _measure(set_no, impedance, setup, rec, duration_s) -> DualArmResult:
     t = rec["t"]
     e = rec["e"]
     rpy_err = rec["rpy"] - np.array(ORIENTATION_RPY)
     rpy_err = np.angle(np.exp(1j * rpy_err))
-    v_d = np.array([task(ti).v for ti in t])
-    de = v_d - rec["xd_true"]
+    de = rec["v_d"] - rec["xd_true"]
     dde = np.gradient(de[:, 2], t)
     sigma_raw = impedance_error(impedance, 2, e[:, 2], de[:, 2], dde, rec["f_R"][:, 2])
     b, a = butter(2, SIGMA_BAND_HZ / (0.5 / PERIOD_S))
