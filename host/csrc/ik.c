@@ -1,6 +1,6 @@
 /* ik.c -- Levenberg-Marquardt inverse kinematics of one target; see ik.h.
  *
- * Restarts (host/ik.py solve_numerical): a start ends when it has taken max_iter steps, or stalls
+ * Restarts (host/arm/ik.py solve_numerical): a start ends when it has taken max_iter steps, or stalls
  * (a step moves no joint by 1e-12, at a local minimum or against a limit), or its normal
  * equations are not positive definite (damping = 0 at a singular configuration).  The first
  * start's end, or its still running after HB_IK_SLOW_STEPS, brings HB_IK_RESTART_WIDTH random

@@ -1,5 +1,5 @@
 /* ik.h -- numerical inverse kinematics of a serial chain (host code, doubles): the
- * Levenberg-Marquardt loop of host/ik.py solve_numerical, one target at a time.
+ * Levenberg-Marquardt loop of host/arm/ik.py solve_numerical, one target at a time.
  *
  * Kinematics as motor_models/kinematics.py (motor_models/csrc/dh.h): standard or Craig's modified
  * DH, revolute or prismatic joints, then the fixed tool transform.  Geometric Jacobian,

@@ -1,7 +1,7 @@
 /* ik_module.c -- host._ik, the CPython face of ik.c.  The CPython API rather than ctypes (which
  * sim_device._native uses): one solve is a few microseconds of C, and ctypes' argument
  * conversion would cost more than that; buffers arrive through the buffer protocol, so the module
- * needs no numpy headers.  host/ik.py is the only caller and passes float64 / bool / int64 arrays,
+ * needs no numpy headers.  host/arm/ik.py is the only caller and passes float64 / bool / int64 arrays,
  * C-contiguous; the sizes are checked here. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -11,7 +11,7 @@
 #include "ik.h"
 
 #define CAPSULE_NAME "host._ik.chain"
-/* per joint, in host/ik.py's order: a, alpha, d, theta_offset, prismatic, q_min, q_max */
+/* per joint, in host/arm/ik.py's order: a, alpha, d, theta_offset, prismatic, q_min, q_max */
 #define LINK_FIELDS 7
 
 static void chain_free(PyObject *capsule)
