@@ -1,8 +1,9 @@
 """The control cycle over CANopen PDOs, through socketcand, against the realtime emulator.
 
-One cycle = three RPDO1 frames out (controlword + target position of nodes 1..3, cyclic
-synchronous position mode, so every target is the goal at once) and a SYNC, then three TPDO1
-frames in (statusword + position actual, transmission type 1 = sent at every SYNC). The host side
+One cycle = three RPDO3 frames out (controlword + target position of nodes 1..3 in CiA 402's
+predefined set, cyclic synchronous position mode, so every target is the goal at once) and a SYNC,
+then three TPDO3 frames in (statusword + position actual, transmission type 1 = sent at every
+SYNC). The host side
 is python-can's unmodified `socketcand` client with tcp_tune; the emulator is
 `hilbridge emulate --can 0` in its own process (its C loop and hub thread outside our GIL).
 
@@ -31,7 +32,7 @@ WARMUP = 200
 BLOCK = 100
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 20.0
-_POS = struct.Struct("<Hi")  # statusword/controlword + position/target (TPDO1/RPDO1 mapping)
+_POS = struct.Struct("<Hi")  # statusword/controlword + position/target (TPDO3/RPDO3 mapping)
 
 
 def _line(proc: subprocess.Popen) -> str:
@@ -65,7 +66,7 @@ def _echo_child(ready_w: int) -> None:
     board = socket.socket(fileno=os.dup(bus.board_fd))
     bus.start()
     os.write(ready_w, f"{port}\n".encode())
-    replies = [FRAME.pack(0x180 + n, _POS.size, _POS.pack(0x1237, 0).ljust(8, b"\0"))
+    replies = [FRAME.pack(0x380 + n, _POS.size, _POS.pack(0x1237, 0).ljust(8, b"\0"))
                for n in NODES]
     while True:
         record = board.recv(FRAME.size)
@@ -77,7 +78,7 @@ def _echo_child(ready_w: int) -> None:
 
 
 def _configure(bus: can.BusABC) -> None:
-    """NMT start, TPDO1 at every SYNC, cyclic synchronous position, OPERATION ENABLED -- by SDO
+    """NMT start, TPDO3 at every SYNC, cyclic synchronous position, OPERATION ENABLED -- by SDO
     with canopen, then the cycle runs on the raw bus."""
     import canopen
 
@@ -90,7 +91,7 @@ def _configure(bus: can.BusABC) -> None:
             node = canopen.BaseNode402(n, str(EDS_PATH))
             net.add_node(node)
             node.nmt.state = "OPERATIONAL"
-            node.sdo[0x1800][2].raw = 1
+            node.sdo[0x1802][2].raw = 1
             node.sdo[0x6060].raw = 8
             for cw in (0x06, 0x07, 0x0F):
                 node.sdo[0x6040].raw = cw
@@ -99,7 +100,7 @@ def _configure(bus: can.BusABC) -> None:
 
 
 def _cycle_block(bus: can.BusABC, targets: list[int], n: int, out: list) -> None:
-    rpdos = [can.Message(arbitration_id=0x200 + node, data=_POS.pack(0x0F, t),
+    rpdos = [can.Message(arbitration_id=0x400 + node, data=_POS.pack(0x0F, t),
                          is_extended_id=False) for node, t in zip(NODES, targets, strict=True)]
     sync = can.Message(arbitration_id=0x080, data=b"", is_extended_id=False)
     for _ in range(n):
@@ -112,7 +113,7 @@ def _cycle_block(bus: can.BusABC, targets: list[int], n: int, out: list) -> None
             m = bus.recv(1.0)
             if m is None:
                 raise RuntimeError("no TPDO within 1 s")
-            if 0x181 <= m.arbitration_id <= 0x180 + len(NODES):
+            if 0x381 <= m.arbitration_id <= 0x380 + len(NODES):
                 seen += 1
         out.append(time.perf_counter_ns() - t0)
 

@@ -57,6 +57,9 @@ def network(drive):
 
 def _node(network, node_id=1) -> canopen.BaseNode402:
     node = canopen.BaseNode402(node_id, str(EDS_PATH))
+    # canopen waits 0.3 s for an SDO answer (one retry); on a machine this loaded the hub's
+    # thread can miss that while the drive answers in a tick
+    node.sdo.RESPONSE_TIMEOUT = 2.0
     network.add_node(node)
     return node
 
@@ -120,7 +123,7 @@ def test_fault_and_its_reset(drive, network):
     # (more would drive it backwards, fast: not a stall) -> overload after 1 s
     m = drive.board.drives[0].motor
     drive.board.set_load_torque(0, m.Kt_Nm_per_A * m.V_supply_V / m.R_ohm)
-    node.rpdo[1]["Target position"].raw = 50000  # RPDO1 carries controlword + target
+    node.sdo[0x607A].raw = 50000
     node.controlword = 0x0F
     node.controlword = 0x1F
     deadline = time.monotonic() + 3.0
@@ -139,16 +142,22 @@ def test_fault_and_its_reset(drive, network):
 
 
 def test_profile_position_move_reached(drive, network):
+    """canopen's common idiom: the target by SDO, then the new set-point by controlword (which
+    BaseNode402 sends as RPDO1, the controlword alone in CiA 402's predefined set: no stale
+    target beside it)."""
     node = _node(network, 2)
     _operational(node)
     node.op_mode = "PROFILED POSITION"
     node.sdo["Profile velocity"].raw = 20000
     node.sdo["Profile acceleration"].raw = 200000
     node.state = "OPERATION ENABLED"
-    node.rpdo[1]["Target position"].raw = 3000  # RPDO1 carries controlword + target
+    node.sdo[0x607A].raw = 3000
     node.controlword = 0x0F
     node.controlword = 0x1F  # new set-point: 0 -> 1 edge
-    assert node.check_statusword() & 0x1000  # set-point acknowledged (a fresh TPDO1)
+    deadline = time.monotonic() + 1.0  # (the next TPDO1 may have left before the RPDO came)
+    while not node.statusword & 0x1000 and time.monotonic() < deadline:
+        node.check_statusword()
+    assert node.statusword & 0x1000  # set-point acknowledged (a fresh TPDO1)
     deadline = time.monotonic() + 3.0
     while not node.statusword & 0x0400 and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -156,6 +165,66 @@ def test_profile_position_move_reached(drive, network):
     assert abs(node.sdo["Position actual value"].raw - 3000) <= 8
     assert abs(drive.board.axis_state(1).present_position - 3000) <= 8
     node.state = "SWITCH ON DISABLED"
+
+
+SAVE, LOAD = 0x65766173, 0x64616F6C  # 0x1010 / 0x1011 signatures "save" / "load"
+
+
+def _remap(node: canopen.BaseNode402) -> None:
+    """RPDO1 = controlword + target position (one frame a set-point); TPDO4 = statusword +
+    position actual + mode display, enabled; written with canopen's pdo.save()."""
+    node.rpdo.read()
+    node.tpdo.read()
+    node.rpdo[1].clear()
+    node.rpdo[1].add_variable(0x6040)
+    node.rpdo[1].add_variable(0x607A)
+    node.tpdo[4].clear()
+    for index in (0x6041, 0x6064, 0x6061):
+        node.tpdo[4].add_variable(index)
+    node.tpdo[4].enabled = True
+    node.tpdo[4].event_timer = 20
+    node.rpdo.save()
+    node.tpdo.save()
+
+
+def test_remap_with_canopen_survives_store_and_reset_node(drive, network):
+    """A remap made with canopen (pdo.save(): disable, sub 0 = 0, entries, count, enable) takes
+    effect, is stored by 0x1010 and is what the drive comes back with after NMT reset node; a
+    master reading the PDOs anew finds it. 0x1011 brings the predefined set back."""
+    node = _node(network)
+    node.nmt.wait_for_heartbeat(1.0)
+    _remap(node)
+    node.sdo[0x1010][1].raw = SAVE
+    node.nmt.state = "RESET"
+    node.nmt.wait_for_bootup(2.0)
+    node.rpdo.read()
+    node.tpdo.read()
+    assert [v.index for v in node.rpdo[1]] == [0x6040, 0x607A]
+    assert node.tpdo[4].enabled and [v.index for v in node.tpdo[4]] == [0x6041, 0x6064, 0x6061]
+    node.nmt.state = "OPERATIONAL"
+    node.setup_402_state_machine()
+    node.op_mode = "PROFILED POSITION"
+    node.state = "OPERATION ENABLED"
+    for cw in (0x0F, 0x1F):  # controlword + target in the remapped RPDO1
+        node.rpdo[1]["Controlword"].raw = cw
+        node.rpdo[1]["Target position"].raw = 1500
+        node.rpdo[1].transmit()
+    deadline = time.monotonic() + 3.0
+    while time.monotonic() < deadline:
+        node.tpdo[4].wait_for_reception(0.5)
+        if abs(node.tpdo[4]["Position actual value"].raw - 1500) <= 8:
+            break
+    assert abs(node.tpdo[4]["Position actual value"].raw - 1500) <= 8
+    assert node.tpdo[4]["Modes of operation display"].raw == 1
+    assert len(node.tpdo[4].data) == 7
+    node.state = "SWITCH ON DISABLED"
+    node.sdo[0x1011][1].raw = LOAD
+    node.nmt.state = "RESET"
+    node.nmt.wait_for_bootup(2.0)
+    node.rpdo.read()
+    node.tpdo.read()
+    assert [v.index for v in node.rpdo[1]] == [0x6040]
+    assert not node.tpdo[4].enabled
 
 
 @pytest.mark.parametrize(
@@ -166,6 +235,8 @@ def test_profile_position_move_reached(drive, network):
         (0x6041, 0, b"\x00\x00", 0x06010002),  # statusword is read-only
         (0x6040, 0, b"\x00\x00\x00\x00", 0x06070010),  # 4 bytes to a U16
         (0x6060, 0, b"\x05", 0x06090030),  # mode 5 is not in 0x6502
+        (0x1010, 1, b"evas", 0x08000020),  # the signature is b"save" (0x65766173)
+        (0x1A00, 0, b"\x00", 0x08000022),  # the mapping of a valid PDO
     ],
 )
 def test_sdo_aborts(drive, network, index, sub, data, code):
@@ -204,7 +275,9 @@ def test_logged_traffic_reads_back(drive, network, tmp_path):
         == 0x00020192
     beats = [bytes(m.data) for m in frames if m.arbitration_id == 0x701]
     assert b"\x05" in beats  # operational heartbeat after the NMT start
-    assert [m.timestamp for m in frames] == sorted(m.timestamp for m in frames)
+    # one sender's frames in its order (the board's; the master's thread stamps its own apart)
+    board = [m.timestamp for m in frames if m.arbitration_id not in (0x000, 0x601)]
+    assert board == sorted(board)
 
 
 def test_lockstep_can_frames_at_virtual_time(board):

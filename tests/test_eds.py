@@ -33,9 +33,14 @@ def test_canopen_loads_the_eds_per_node(node_id):
     assert od[0x1000].default == 0x00020192  # CiA 402 servo drive
     assert od[0x6502].default & 0x85 == 0x85  # PP, PV, CSP
     assert od[0x1014].default == 0x80 + node_id
-    assert od[0x1400][1].default == 0x200 + node_id
-    assert od[0x1800][1].default == 0x40000180 + node_id  # valid, no RTR
-    assert od[0x1801][1].default & 0x80000000  # TPDO2 not valid by default
+    # CiA 402's predefined PDO set on the predefined connection set's COB-IDs
+    assert [od[0x1400 + k][1].default for k in range(4)] == [
+        base + node_id for base in (0x200, 0x300, 0x400, 0x500)]
+    assert [od[0x1800 + k][1].default for k in range(3)] == [
+        0x40000000 + base + node_id for base in (0x180, 0x280, 0x380)]  # valid, no RTR
+    assert od[0x1803][1].default & 0x80000000  # TPDO4 (velocity) not valid by default
+    assert od[0x1404][1].default & od[0x1804][1].default & 0x80000000  # the torque PDOs
+    assert od[0x1010][1].access_type == od[0x1011][1].access_type == "rw"
     assert od[0x1018][4].default == node_id  # serial number
     assert od[0x1008].default == "hilbridge axis"
     assert od[0x6040].access_type == "rw" and od[0x6041].access_type == "ro"
@@ -43,13 +48,23 @@ def test_canopen_loads_the_eds_per_node(node_id):
 
 
 def test_default_pdo_mappings_name_mappable_objects_of_the_right_width():
+    """CiA 402's predefined mappings, PDO 5 the torque pair; every entry writable (dynamic
+    mapping: canopen's pdo.save() writes only the entries the EDS says are writable)."""
     od = canopen.import_od(str(eds_path()), 1)
     expected = {
-        0x1600: [(0x6040, 0), (0x607A, 0)],
-        0x1601: [(0x6040, 0), (0x60FF, 0)],
-        0x1A00: [(0x6041, 0), (0x6064, 0)],
-        0x1A01: [(0x6041, 0), (0x606C, 0)],
+        0x1600: [(0x6040, 0)],
+        0x1601: [(0x6040, 0), (0x6060, 0)],
+        0x1602: [(0x6040, 0), (0x607A, 0)],
+        0x1603: [(0x6040, 0), (0x60FF, 0)],
+        0x1604: [(0x6040, 0), (0x6071, 0)],
+        0x1A00: [(0x6041, 0)],
+        0x1A01: [(0x6041, 0), (0x6061, 0)],
+        0x1A02: [(0x6041, 0), (0x6064, 0)],
+        0x1A03: [(0x6041, 0), (0x606C, 0)],
+        0x1A04: [(0x6041, 0), (0x6077, 0)],
     }
+    for map_index in expected:
+        assert all(od[map_index][sub].access_type == "rw" for sub in range(9))
     for map_index, objects in expected.items():
         n = od[map_index][0].default
         got = []
@@ -135,6 +150,14 @@ def _sdo_client(board, node_id: int) -> canopen.sdo.SdoClient:
     return sdo
 
 
+def _mapping_of_a_valid_pdo(sdo, var) -> bool:
+    """A mapping object CiA 301 keeps: any of a valid PDO's, an entry while sub 0 is not 0."""
+    if not (0x1600 <= var.index <= 0x17FF or 0x1A00 <= var.index <= 0x1BFF):
+        return False
+    valid = not sdo.upload(var.index - 0x200, 1)[3] & 0x80  # 0x16xx -> 0x14xx, 0x1Axx -> 0x18xx
+    return valid or (var.subindex > 0 and sdo.upload(var.index, 0)[0] != 0)
+
+
 @pytest.mark.parametrize("node_id", [1, 3])
 def test_every_eds_object_answers_on_the_firmware(board, node_id):
     sdo = _sdo_client(board, node_id)
@@ -147,7 +170,15 @@ def test_every_eds_object_answers_on_the_firmware(board, node_id):
             assert len(data) == len(var.encode_raw(0)), name
         if var.access_type == "const":
             assert var.decode_raw(data) == var.default, name
-        if var.access_type == "rw":
+        if var.index in (0x1010, 0x1011) and var.subindex:
+            with pytest.raises(canopen.SdoAbortedError) as err:  # not the signature
+                sdo.download(var.index, var.subindex, data)
+            assert err.value.code == 0x08000020, name
+        elif var.access_type == "rw" and _mapping_of_a_valid_pdo(sdo, var):
+            with pytest.raises(canopen.SdoAbortedError) as err:  # CiA 301: disable it first
+                sdo.download(var.index, var.subindex, data)
+            assert err.value.code == 0x08000022, name
+        elif var.access_type == "rw":
             sdo.download(var.index, var.subindex, data)  # the value it holds is accepted
         else:
             with pytest.raises(canopen.SdoAbortedError) as err:

@@ -6,6 +6,7 @@
 
 #include <string.h>
 
+#include "crc16.h"
 #include "hal.h"
 
 /* Object types: low 3 bits the size in bytes, CO_T_SIGNED for INTEGERn, CO_T_STR a string. */
@@ -100,23 +101,29 @@ static const char *const co_strings[CO_N_STRINGS] = {
 };
 
 /* The PDOs' objects: COB-ID, transmission type (and TPDO inhibit time, event timer) slots, and
- * the row of the mapping's sub 0 (its entries are the rows after it). */
-static const uint8_t rpdo_cob[CO_N_RPDO] = {CO_VAR_RPDO1_COB_ID, CO_VAR_RPDO2_COB_ID,
-                                            CO_VAR_RPDO3_COB_ID};
-static const uint8_t rpdo_type[CO_N_RPDO] = {CO_VAR_RPDO1_TYPE, CO_VAR_RPDO2_TYPE,
-                                             CO_VAR_RPDO3_TYPE};
-static const uint8_t rpdo_map[CO_N_RPDO] = {CO_OBJ_RPDO1_MAP_N, CO_OBJ_RPDO2_MAP_N,
-                                            CO_OBJ_RPDO3_MAP_N};
-static const uint8_t tpdo_cob[CO_N_TPDO] = {CO_VAR_TPDO1_COB_ID, CO_VAR_TPDO2_COB_ID,
-                                            CO_VAR_TPDO3_COB_ID};
-static const uint8_t tpdo_type[CO_N_TPDO] = {CO_VAR_TPDO1_TYPE, CO_VAR_TPDO2_TYPE,
-                                             CO_VAR_TPDO3_TYPE};
-static const uint8_t tpdo_inhibit[CO_N_TPDO] = {CO_VAR_TPDO1_INHIBIT, CO_VAR_TPDO2_INHIBIT,
-                                                CO_VAR_TPDO3_INHIBIT};
-static const uint8_t tpdo_event[CO_N_TPDO] = {CO_VAR_TPDO1_EVENT_TIMER, CO_VAR_TPDO2_EVENT_TIMER,
-                                              CO_VAR_TPDO3_EVENT_TIMER};
-static const uint8_t tpdo_map[CO_N_TPDO] = {CO_OBJ_TPDO1_MAP_N, CO_OBJ_TPDO2_MAP_N,
-                                            CO_OBJ_TPDO3_MAP_N};
+ * the slot of the mapping's sub 0 (its entries are the CO_MAP_ENTRIES slots after it). */
+#define CO_PDO_SLOTS(P, WHAT)                                                                     \
+    {CO_VAR_##P##1_##WHAT, CO_VAR_##P##2_##WHAT, CO_VAR_##P##3_##WHAT, CO_VAR_##P##4_##WHAT,      \
+     CO_VAR_##P##5_##WHAT}
+static const uint8_t rpdo_cob[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, COB_ID);
+static const uint8_t rpdo_type[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, TYPE);
+static const uint8_t rpdo_map[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, MAP_N);
+static const uint8_t tpdo_cob[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, COB_ID);
+static const uint8_t tpdo_type[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, TYPE);
+static const uint8_t tpdo_inhibit[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, INHIBIT);
+static const uint8_t tpdo_event[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, EVENT_TIMER);
+static const uint8_t tpdo_map[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, MAP_N);
+/* each mapping's entries follow its sub 0 in object_dictionary.def, so in var[] */
+#define CO_MAP_FOLLOWS(P) (CO_VAR_##P##_MAP_8 - CO_VAR_##P##_MAP_N == CO_MAP_ENTRIES)
+typedef char co_map_entries_follow[(CO_MAP_FOLLOWS(RPDO1) && CO_MAP_FOLLOWS(RPDO2) &&
+                                    CO_MAP_FOLLOWS(RPDO3) && CO_MAP_FOLLOWS(RPDO4) &&
+                                    CO_MAP_FOLLOWS(RPDO5) && CO_MAP_FOLLOWS(TPDO1) &&
+                                    CO_MAP_FOLLOWS(TPDO2) && CO_MAP_FOLLOWS(TPDO3) &&
+                                    CO_MAP_FOLLOWS(TPDO4) && CO_MAP_FOLLOWS(TPDO5))
+                                       ? 1
+                                       : -1];
+/* a stored mapping entry is its object's row, one byte (0xFF: none) */
+typedef char co_rows_fit_a_byte[CO_N_OBJECTS < 0xFF ? 1 : -1];
 static const uint8_t hb_consumer_slot[CO_N_HB_CONSUMERS] = {
     CO_VAR_CONSUMER_HEARTBEAT_TIME_1, CO_VAR_CONSUMER_HEARTBEAT_TIME_2,
     CO_VAR_CONSUMER_HEARTBEAT_TIME_3, CO_VAR_CONSUMER_HEARTBEAT_TIME_4};
@@ -286,6 +293,13 @@ static uint32_t read_live(const co_node_t *n, int row)
         return ct_get(n->ct, CT_ADDR_CURRENT_LIMIT, CT_LEN_CURRENT_LIMIT);
     case CO_OBJ_TORQUE_ACTUAL_VALUE:
         return (uint32_t)(int32_t)cia402_torque_actual(n->ct);
+    case CO_OBJ_STORE_ALL:
+    case CO_OBJ_STORE_COMMUNICATION:
+    case CO_OBJ_STORE_APPLICATION:
+    case CO_OBJ_RESTORE_ALL:
+    case CO_OBJ_RESTORE_COMMUNICATION:
+    case CO_OBJ_RESTORE_APPLICATION:
+        return 1u; /* bit 0: stores / restores on command */
     default:
         return 0u; /* every LIVE object has a case above */
     }
@@ -338,8 +352,90 @@ static uint32_t check_cob_id(uint32_t old, uint32_t v)
     return 0u;
 }
 
+/* ---- PDO mapping (CiA 301 dynamic mapping, canopen.h) ------------------------------------ */
+
+#define CO_MAP_BITS(entry) ((uint8_t)(entry))
+#define CO_MAP_ENTRY(index, sub, bits) ((uint32_t)(index) << 16 | (uint32_t)(sub) << 8 | (bits))
+
+/* The PDO (k, and whether an RPDO) whose mapping holds var slot `slot`; false for none. */
+static bool map_of_slot(uint8_t slot, uint8_t *k, bool *rx)
+{
+    for (uint8_t j = 0; j < CO_N_RPDO; j++) {
+        if (slot >= rpdo_map[j] && slot <= rpdo_map[j] + CO_MAP_ENTRIES) {
+            *k = j;
+            *rx = true;
+            return true;
+        }
+    }
+    for (uint8_t j = 0; j < CO_N_TPDO; j++) {
+        if (slot >= tpdo_map[j] && slot <= tpdo_map[j] + CO_MAP_ENTRIES) {
+            *k = j;
+            *rx = false;
+            return true;
+        }
+    }
+    return false;
+}
+
+static bool map_entry_slot(uint8_t slot)
+{
+    uint8_t k;
+    bool rx;
+    return map_of_slot(slot, &k, &rx) && slot != (rx ? rpdo_map[k] : tpdo_map[k]);
+}
+
+/* The row of the object a mapping entry names in a PDO of direction rx, or -1 with the abort
+ * code: an RPDO writes its objects, and an entry maps an object whole. */
+static int mapped_row(uint32_t entry, bool rx, uint32_t *abort)
+{
+    int row = find((uint16_t)(entry >> 16), (uint8_t)(entry >> 8), abort);
+    if (row < 0)
+        return -1;
+    const co_object_t *o = &co_od[row];
+    if (!(o->attr & CO_PDO) || CO_MAP_BITS(entry) != 8u * CO_T_SIZE(o->type) ||
+        (rx && !writable(o))) {
+        *abort = CO_SDO_ABORT_NOT_MAPPABLE;
+        return -1;
+    }
+    return row;
+}
+
+/* Sub 0 = count: entries 1..count all hold an object, and fit the 8 bytes of a frame. */
+static uint32_t check_map_count(const co_node_t *n, uint8_t map, uint32_t count)
+{
+    uint32_t bits = 0;
+    for (uint32_t i = 1; i <= count; i++) {
+        uint8_t b = CO_MAP_BITS(n->var[map + i]);
+        if (b == 0u)
+            return CO_SDO_ABORT_MAP_LENGTH;
+        bits += b;
+    }
+    return bits > 64u ? CO_SDO_ABORT_MAP_LENGTH : 0u;
+}
+
+/* A write of v to var slot `slot`: 0, or the abort code of the mapping procedure it breaks. */
+static uint32_t check_map_write(const co_node_t *n, uint8_t slot, uint32_t v)
+{
+    uint8_t k;
+    bool rx;
+    if (!map_of_slot(slot, &k, &rx))
+        return 0u;
+    uint8_t map = rx ? rpdo_map[k] : tpdo_map[k];
+    if (!(n->var[rx ? rpdo_cob[k] : tpdo_cob[k]] & CO_PDO_COB_INVALID))
+        return CO_SDO_ABORT_STATE; /* step 1 first: the PDO not valid */
+    if (slot == map)
+        return check_map_count(n, map, v);
+    if (n->var[map] != 0u)
+        return CO_SDO_ABORT_STATE; /* step 2 first: sub 0 = 0 */
+    uint32_t abort = 0u;
+    return (v == 0u || mapped_row(v, rx, &abort) >= 0) ? 0u : abort;
+}
+
 static uint32_t write_var(co_node_t *n, uint8_t slot, uint32_t v)
 {
+    uint32_t map_abort = check_map_write(n, slot, v);
+    if (map_abort)
+        return map_abort;
     for (uint8_t k = 0; k < CO_N_RPDO; k++) {
         if (slot == rpdo_cob[k] && check_cob_id(n->var[slot], v))
             return CO_SDO_ABORT_RANGE;
@@ -403,6 +499,164 @@ static uint32_t write_ct(co_node_t *n, const co_object_t *o, uint32_t v)
     return 0u;
 }
 
+/* ---- store and restore (0x1010 / 0x1011, canopen.h) -------------------------------------- */
+
+#define CO_GROUP_COMM 0x01u
+#define CO_GROUP_APP 0x02u
+#define CO_STORE_HEAD 5u         /* "CO", the group, the layout CRC */
+#define CO_STORE_NO_ROW 0xFFu    /* a stored empty mapping entry */
+
+static bool in_group(const co_object_t *o, uint8_t group)
+{
+    return group == CO_GROUP_COMM ? (o->index >= 0x1000u && o->index < 0x2000u)
+                                  : (o->index >= 0x6000u && o->index < 0xA000u);
+}
+
+/* What a group stores: its VAR objects and its writable control-table objects of the RAM area
+ * (the EEPROM area's are in the table's own EEPROM copy). */
+static bool stored(const co_object_t *o, uint8_t group)
+{
+    if (!in_group(o, group))
+        return false;
+    if (o->store == CO_STORE_VAR)
+        return true;
+    return o->store == CO_STORE_CT && o->slot >= CT_EEPROM_SIZE && writable(o);
+}
+
+static uint8_t stored_size(const co_object_t *o)
+{
+    return (o->store == CO_STORE_VAR && map_entry_slot(o->slot)) ? 1u : CO_T_SIZE(o->type);
+}
+
+/* CRC-16 of the object table's shape: a record written by a firmware with another dictionary
+ * (other rows, sizes or groups) is not taken. */
+static uint16_t layout_crc(void)
+{
+    uint16_t crc = 0;
+    for (int i = 0; i < CO_N_OBJECTS; i++) {
+        const co_object_t *o = &co_od[i];
+        uint8_t b[5] = {(uint8_t)o->index, (uint8_t)(o->index >> 8), o->sub, o->type, o->store};
+        crc = crc16_update(crc, b, sizeof b);
+    }
+    return crc;
+}
+
+static uint16_t group_addr(const co_node_t *n, uint8_t group)
+{
+    return (uint16_t)(CO_STORE_BASE(n->axis_index) + (group == CO_GROUP_APP ? CO_STORE_COMM_SIZE : 0u));
+}
+
+static uint16_t group_capacity(uint8_t group)
+{
+    return group == CO_GROUP_APP ? CO_STORE_APP_SIZE : CO_STORE_COMM_SIZE;
+}
+
+/* The record's bytes without the trailing CRC; 0 if they do not fit the group's space. */
+static uint16_t record_length(uint8_t group)
+{
+    uint16_t len = CO_STORE_HEAD;
+    for (int i = 0; i < CO_N_OBJECTS; i++)
+        if (stored(&co_od[i], group))
+            len = (uint16_t)(len + stored_size(&co_od[i]));
+    return len + 2u <= group_capacity(group) ? len : 0u;
+}
+
+static uint32_t store_group(const co_node_t *n, uint8_t group)
+{
+    uint8_t buf[CO_STORE_COMM_SIZE];
+    uint16_t len = record_length(group);
+    if (len == 0u)
+        return CO_SDO_ABORT_HARDWARE;
+    buf[0] = 'C';
+    buf[1] = 'O';
+    buf[2] = group;
+    put_le(buf + 3, layout_crc(), 2);
+    uint16_t off = CO_STORE_HEAD;
+    for (int i = 0; i < CO_N_OBJECTS; i++) {
+        const co_object_t *o = &co_od[i];
+        if (!stored(o, group))
+            continue;
+        uint32_t v = read_value(n, i);
+        uint8_t size = stored_size(o);
+        if (size == 1u && map_entry_slot(o->slot)) {
+            uint32_t abort;
+            int row = v == 0u ? -1 : find((uint16_t)(v >> 16), (uint8_t)(v >> 8), &abort);
+            v = row < 0 ? CO_STORE_NO_ROW : (uint32_t)row;
+        }
+        put_le(buf + off, v, size);
+        off = (uint16_t)(off + size);
+    }
+    put_le(buf + len, crc16_update(0, buf + 2, (uint16_t)(len - 2u)), 2);
+    hal_eeprom_write(group_addr(n, group), buf, (uint16_t)(len + 2u));
+    return 0u;
+}
+
+/* The stored values of a group, if its record is whole and of this dictionary. */
+static void load_group(co_node_t *n, uint8_t group)
+{
+    uint8_t buf[CO_STORE_COMM_SIZE];
+    uint16_t len = record_length(group);
+    if (len == 0u)
+        return;
+    hal_eeprom_read(group_addr(n, group), buf, (uint16_t)(len + 2u));
+    if (buf[0] != 'C' || buf[1] != 'O' || buf[2] != group || get_le(buf + 3, 2) != layout_crc() ||
+        get_le(buf + len, 2) != crc16_update(0, buf + 2, (uint16_t)(len - 2u)))
+        return;
+    uint16_t off = CO_STORE_HEAD;
+    for (int i = 0; i < CO_N_OBJECTS; i++) {
+        const co_object_t *o = &co_od[i];
+        if (!stored(o, group))
+            continue;
+        uint8_t size = stored_size(o);
+        uint32_t v = get_le(buf + off, size);
+        off = (uint16_t)(off + size);
+        if (o->store == CO_STORE_CT) {
+            write_ct(n, o, v); /* through the table's rules */
+        } else if (size == 1u && map_entry_slot(o->slot)) {
+            const co_object_t *m = &co_od[v < CO_N_OBJECTS ? v : 0u];
+            n->var[o->slot] = v < CO_N_OBJECTS ? CO_MAP_ENTRY(m->index, m->sub, 8u * CO_T_SIZE(m->type)) : 0u;
+        } else {
+            n->var[o->slot] = v;
+        }
+    }
+}
+
+/* 0x1010 / 0x1011 sub 1 (both groups), 2 (communication), 3 (application). */
+static uint8_t groups_of(int row)
+{
+    if (row == CO_OBJ_STORE_COMMUNICATION || row == CO_OBJ_RESTORE_COMMUNICATION)
+        return CO_GROUP_COMM;
+    if (row == CO_OBJ_STORE_APPLICATION || row == CO_OBJ_RESTORE_APPLICATION)
+        return CO_GROUP_APP;
+    return CO_GROUP_COMM | CO_GROUP_APP;
+}
+
+static uint32_t store(const co_node_t *n, int row, uint32_t signature)
+{
+    if (signature != CO_SIGNATURE_SAVE)
+        return CO_SDO_ABORT_STORE;
+    uint8_t groups = groups_of(row);
+    uint32_t abort = 0u;
+    if (groups & CO_GROUP_COMM)
+        abort = store_group(n, CO_GROUP_COMM);
+    if (!abort && (groups & CO_GROUP_APP))
+        abort = store_group(n, CO_GROUP_APP);
+    return abort;
+}
+
+/* The defaults come back at the next reset: the records are made unreadable. */
+static uint32_t restore(const co_node_t *n, int row, uint32_t signature)
+{
+    if (signature != CO_SIGNATURE_LOAD)
+        return CO_SDO_ABORT_STORE;
+    uint8_t groups = groups_of(row);
+    const uint8_t blank = 0xFFu;
+    for (uint8_t g = CO_GROUP_COMM; g <= CO_GROUP_APP; g = (uint8_t)(g << 1))
+        if (groups & g)
+            hal_eeprom_write(group_addr(n, g), &blank, 1);
+    return 0u;
+}
+
 /* Position limits the axis applies (position mode; extended position has none). */
 static bool outside_limits(const co_node_t *n, int32_t counts)
 {
@@ -432,6 +686,14 @@ static uint32_t write_live(co_node_t *n, int row, uint32_t v, bool from_sdo)
     case CO_OBJ_TARGET_TORQUE:
         cia402_set_target_torque(d, n->ax, n->ct, (int16_t)(uint16_t)v);
         return 0u;
+    case CO_OBJ_STORE_ALL:
+    case CO_OBJ_STORE_COMMUNICATION:
+    case CO_OBJ_STORE_APPLICATION:
+        return store(n, row, v);
+    case CO_OBJ_RESTORE_ALL:
+    case CO_OBJ_RESTORE_COMMUNICATION:
+    case CO_OBJ_RESTORE_APPLICATION:
+        return restore(n, row, v);
     default:
         return CO_SDO_ABORT_READ_ONLY; /* every writable LIVE object has a case above */
     }
@@ -673,41 +935,41 @@ static void sdo_rx(co_node_t *n, const uint8_t *r)
 
 /* ---- PDOs ---------------------------------------------------------------------------------- */
 
-/* The TPDO's bytes from its mapping; their count. */
-static uint8_t tpdo_pack(const co_node_t *n, uint8_t map_row, uint8_t *out)
+/* The TPDO's bytes from its mapping (sub 0 at var slot map); their count. */
+static uint8_t tpdo_pack(const co_node_t *n, uint8_t map, uint8_t *out)
 {
     uint8_t len = 0;
-    for (uint32_t i = 1; i <= co_od[map_row].def; i++) {
-        uint32_t m = co_od[map_row + i].def;
+    for (uint32_t i = 1; i <= n->var[map]; i++) {
+        uint32_t m = n->var[map + i];
         uint32_t abort;
         int row = find((uint16_t)(m >> 16), (uint8_t)(m >> 8), &abort);
-        uint8_t bytes = (uint8_t)((m & 0xFFu) / 8u);
+        uint8_t bytes = (uint8_t)(CO_MAP_BITS(m) / 8u);
         put_le(out + len, row < 0 ? 0u : read_value(n, row), bytes);
         len = (uint8_t)(len + bytes);
     }
     return len;
 }
 
-static uint8_t pdo_length(uint8_t map_row)
+static uint8_t pdo_length(const co_node_t *n, uint8_t map)
 {
     uint8_t len = 0;
-    for (uint32_t i = 1; i <= co_od[map_row].def; i++)
-        len = (uint8_t)(len + (co_od[map_row + i].def & 0xFFu) / 8u);
+    for (uint32_t i = 1; i <= n->var[map]; i++)
+        len = (uint8_t)(len + CO_MAP_BITS(n->var[map + i]) / 8u);
     return len;
 }
 
 /* The RPDO's objects written as by SDO (without its refusals); the controlword last, so that a
  * new set-point in the same frame is taken with the target beside it. */
-static void rpdo_apply(co_node_t *n, uint8_t map_row, const uint8_t *data)
+static void rpdo_apply(co_node_t *n, uint8_t map, const uint8_t *data)
 {
     uint8_t off = 0;
     bool have_cw = false;
     uint32_t cw = 0;
-    for (uint32_t i = 1; i <= co_od[map_row].def; i++) {
-        uint32_t m = co_od[map_row + i].def;
+    for (uint32_t i = 1; i <= n->var[map]; i++) {
+        uint32_t m = n->var[map + i];
         uint32_t abort;
         int row = find((uint16_t)(m >> 16), (uint8_t)(m >> 8), &abort);
-        uint8_t bytes = (uint8_t)((m & 0xFFu) / 8u);
+        uint8_t bytes = (uint8_t)(CO_MAP_BITS(m) / 8u);
         uint32_t v = get_le(data + off, bytes);
         off = (uint8_t)(off + bytes);
         if (row == CO_OBJ_CONTROLWORD) {
@@ -766,7 +1028,7 @@ static co_action_t rpdo_rx(co_node_t *n, uint16_t cob_id, const uint8_t *data, u
         uint32_t cob = n->var[rpdo_cob[k]];
         if ((cob & CO_PDO_COB_INVALID) || (cob & CO_COB_ID_MASK) != cob_id)
             continue;
-        if (len < pdo_length(rpdo_map[k]))
+        if (len < pdo_length(n, rpdo_map[k]))
             return CO_ACT_NONE; /* too short to hold the mapping: not processed */
         if (synchronous(n->var[rpdo_type[k]])) {
             memcpy(n->rpdo[k].data, data, len > 8u ? 8u : len);
@@ -797,11 +1059,12 @@ static void var_defaults(co_node_t *n, uint16_t below)
     }
 }
 
-/* Communication objects (0x1000..0x1FFF) at their defaults, PDO, SDO and heartbeat consumer
- * state cleared, pre-operational, boot-up. */
+/* Communication objects (0x1000..0x1FFF) as stored (else at their defaults), PDO, SDO and
+ * heartbeat consumer state cleared, pre-operational, boot-up. */
 static void reset_communication(co_node_t *n)
 {
     var_defaults(n, 0x2000u);
+    load_group(n, CO_GROUP_COMM);
     memset(n->tpdo, 0, sizeof n->tpdo);
     memset(n->rpdo, 0, sizeof n->rpdo);
     memset(n->hb_consumer, 0, sizeof n->hb_consumer);
@@ -882,6 +1145,7 @@ void co_init(co_node_t *n, uint8_t node_id, axis_t *ax, ct_t *ct, const face_hoo
     n->hooks_ctx = hooks_ctx;
     cia402_init(&n->drive, ax);
     var_defaults(n, 0xFFFFu);
+    load_group(n, CO_GROUP_APP);
     reset_communication(n);
 }
 

@@ -6,12 +6,18 @@
  *   0x000 NMT in [cs, node] (node 0 = all): 0x01 start, 0x02 stop, 0x80 pre-operational,
  *         0x81 reset node (= Dynamixel REBOOT of the axis), 0x82 reset communication
  *   0x080 SYNC in                    0x080 + n  EMCY out
- *   0x180 + n TPDO1 out (statusword 0x6041, position actual 0x6064)
- *   0x280 + n TPDO2 out (statusword 0x6041, velocity actual 0x606C; not valid by default)
- *   0x200 + n RPDO1 in  (controlword 0x6040, target position 0x607A)
- *   0x300 + n RPDO2 in  (controlword 0x6040, target velocity 0x60FF; not valid by default)
- *   0x380 + n TPDO3 out (statusword 0x6041, torque actual 0x6077; not valid by default)
- *   0x400 + n RPDO3 in  (controlword 0x6040, target torque 0x6071; not valid by default)
+ *   PDOs (CiA 402's predefined set; COB-IDs, transmission types and mappings are the defaults of
+ *   object_dictionary.def, all can be changed):
+ *   0x200 + n RPDO1 in  (controlword 0x6040)
+ *   0x300 + n RPDO2 in  (controlword, modes of operation 0x6060)
+ *   0x400 + n RPDO3 in  (controlword, target position 0x607A)
+ *   0x500 + n RPDO4 in  (controlword, target velocity 0x60FF)
+ *   0x680 + n RPDO5 in  (controlword, target torque 0x6071; not valid by default)
+ *   0x180 + n TPDO1 out (statusword 0x6041)
+ *   0x280 + n TPDO2 out (statusword, modes of operation display 0x6061)
+ *   0x380 + n TPDO3 out (statusword, position actual 0x6064)
+ *   0x480 + n TPDO4 out (statusword, velocity actual 0x606C; not valid by default)
+ *   0x6C0 + n TPDO5 out (statusword, torque actual 0x6077; not valid by default)
  *   0x580 + n SDO response out       0x600 + n SDO request in
  *   0x700 + n heartbeat out (0x00 boot-up, 0x04 stopped, 0x05 operational, 0x7F pre-operational)
  *   0x700 + p heartbeat in from the producers 0x1016 watches
@@ -24,12 +30,34 @@
  * entry is in error and the drive has no fault, EMCY 0x0000 tells the error is gone.  Writing an
  * entry restarts it (waiting for a first heartbeat).  The consumer runs in every NMT state.
  *
+ * Dynamic PDO mapping (CiA 301): 1. make the PDO not valid (COB-ID bit 31), 2. write sub 0 of its
+ * mapping 0, 3. write the entries, 4. write sub 0 = their number, 5. make it valid.  Refused:
+ *   a mapping write (sub 0 or entry) while the PDO is valid, an entry while sub 0 is not 0:
+ *     0x08000022 (state);  sub 0 above OD_MAP_ENTRIES: 0x06090030
+ *   an entry naming no object: 0x06020000 / 0x06090011; an object that is not mappable (no
+ *     CO_PDO), a read-only one in an RPDO, or bits other than the object's width: 0x06040041
+ *   sub 0 = n whose entries 1..n hold an empty one or more than 64 bits: 0x06040042
+ *
+ * Store and restore (0x1010 / 0x1011, CiA 301): writing "save" (0x65766173) to 0x1010 sub 1/2/3
+ * stores all / the communication (0x1000..0x1FFF) / the application (0x6000..0x9FFF) parameters
+ * of the node in the EEPROM: the VAR objects, and the control-table objects of the RAM area
+ * (0x6081, 0x6083; those of the EEPROM area, 0x607D, are stored at every write as on the
+ * Dynamixel side).  Power-on and reset node take the stored values (else the defaults), reset
+ * communication the stored communication ones.  "load" (0x64616F6C) to 0x1011 forgets what is
+ * stored: the defaults come back at the next reset.  Another value: 0x08000020.
+ * EEPROM: node k's record at CO_STORE_BASE(k), below the end (fw.c checks it clears the control
+ * tables' slots): communication part then application part, each magic "CO", the group, a
+ * CRC-16 of the object table's layout (a firmware with another dictionary ignores it), the
+ * values, a CRC-16; a mapping entry is stored as the row of its object.
+ *
  * SDO server: expedited upload/download of every object; segmented upload of strings (0x1008);
  * segmented download of up to 4 bytes; block transfer is refused.  Abort codes:
  *   0x05030000 toggle bit not alternated      0x05040001 command specifier not valid or unknown
  *   0x06010002 write to a read-only object    0x06020000 object does not exist
  *   0x06070010 data length does not match     0x06090011 sub-index does not exist
  *   0x06040043 a 0x1016 entry watching a node-ID another used entry watches
+ *   0x06040041 / 0x06040042 / 0x08000022 PDO mapping (above)
+ *   0x08000020 a store / restore without its signature     0x06060000 the EEPROM has no room
  *   0x06090030 value outside the object's range (incl. a target position outside 0x607D, a mode
  *              not in 0x6502, a reserved transmission type, changing a valid PDO's COB-ID,
  *              a valid PDO on a CAN-ID CiA 301 restricts: 0x000..0x07F, 0x101..0x180,
@@ -52,6 +80,7 @@
 #include "cia402.h"
 #include "control_table.h"
 #include "face_hooks.h"
+#include "hal.h"
 
 #define CO_NMT_BOOTUP 0x00u
 #define CO_NMT_STOPPED 0x04u
@@ -76,6 +105,10 @@
 #define CO_COB_RPDO2 0x300u
 #define CO_COB_TPDO3 0x380u
 #define CO_COB_RPDO3 0x400u
+#define CO_COB_TPDO4 0x480u
+#define CO_COB_RPDO4 0x500u
+#define CO_COB_RPDO5 0x680u
+#define CO_COB_TPDO5 0x6C0u
 #define CO_COB_SDO_TX 0x580u
 #define CO_COB_SDO_RX 0x600u
 #define CO_COB_HEARTBEAT 0x700u
@@ -98,12 +131,27 @@
 #define CO_SDO_ABORT_NO_OBJECT 0x06020000u
 #define CO_SDO_ABORT_LENGTH 0x06070010u
 #define CO_SDO_ABORT_NO_SUB 0x06090011u
+#define CO_SDO_ABORT_NOT_MAPPABLE 0x06040041u
+#define CO_SDO_ABORT_MAP_LENGTH 0x06040042u
 #define CO_SDO_ABORT_PARAM_INCOMPATIBLE 0x06040043u
+#define CO_SDO_ABORT_HARDWARE 0x06060000u
 #define CO_SDO_ABORT_RANGE 0x06090030u
+#define CO_SDO_ABORT_STORE 0x08000020u
 #define CO_SDO_ABORT_STATE 0x08000022u
 
-#define CO_N_RPDO 3u
-#define CO_N_TPDO 3u
+/* 0x1010 / 0x1011 signatures: "save" / "load", little endian */
+#define CO_SIGNATURE_SAVE 0x65766173u
+#define CO_SIGNATURE_LOAD 0x64616F6Cu
+
+#define CO_N_RPDO 5u
+#define CO_N_TPDO 5u
+#define CO_MAP_ENTRIES OD_MAP_ENTRIES
+
+/* The EEPROM record of node k (axis k): CO_STORE_SLOT_SIZE bytes, the last slot at the end. */
+#define CO_STORE_COMM_SIZE 192u
+#define CO_STORE_APP_SIZE 24u
+#define CO_STORE_SLOT_SIZE (CO_STORE_COMM_SIZE + CO_STORE_APP_SIZE)
+#define CO_STORE_BASE(k) (HAL_EEPROM_SIZE - ((k) + 1u) * CO_STORE_SLOT_SIZE)
 #define CO_N_HB_CONSUMERS OD_N_HEARTBEAT_CONSUMERS
 
 /* Object table flags (object_dictionary.def FLAGS column). */
@@ -187,7 +235,8 @@ typedef enum {
     CO_ACT_RESET_NODE, /* NMT reset node: reboot the axis, then co_init() the node again */
 } co_action_t;
 
-/* Power-on / reset node: communication and drive objects at their defaults, CiA 402 state NOT
+/* Power-on / reset node: communication and drive objects as stored (0x1010) or at their
+ * defaults, CiA 402 state NOT
  * READY TO SWITCH ON, NMT pre-operational, and the boot-up message (0x700 + node_id, [0x00])
  * sent.  ax/ct/hooks belong to axis node_id - 1 of the board. */
 void co_init(co_node_t *n, uint8_t node_id, axis_t *ax, ct_t *ct, const face_hooks_t *hooks,

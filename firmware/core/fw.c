@@ -16,6 +16,13 @@
 #include "hal.h"
 #include "numeric.h"
 
+#ifndef FW_NO_CAN
+/* The CANopen nodes' stored parameters (canopen.h) sit above the control tables' EEPROM slots. */
+typedef char fw_eeprom_fits[(FW_MAX_AXES * CT_EEPROM_SLOT_SIZE <= CO_STORE_BASE(FW_MAX_AXES - 1u))
+                                ? 1
+                                : -1];
+#endif
+
 /* The link clock counts a tick of at most this (its ms sum is 16 bits; time_us_rem + dt_us
  * stays inside 32). */
 #define FW_LINK_DT_MAX_US 60000000u

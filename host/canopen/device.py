@@ -40,14 +40,14 @@ from host.canopen.client import (
 from host.device import AxisState, Device
 
 
-def _find(pdos, index: int):
-    """The (map, variable) of the first valid PDO that maps object `index`."""
+def _find(pdos, index: int, also: int | None = None):
+    """The (map, variable) of the first valid PDO that maps object `index` (and `also`)."""
     for pdo_map in pdos.values():
-        if not pdo_map.enabled:
+        indices = {var.index for var in pdo_map}
+        if not pdo_map.enabled or index not in indices or (also is not None
+                                                           and also not in indices):
             continue
-        for var in pdo_map:
-            if var.index == index:
-                return pdo_map, var
+        return pdo_map, next(var for var in pdo_map if var.index == index)
     return None, None
 
 
@@ -64,13 +64,13 @@ class CanDevice(Device):
         self._pdo: dict[int, dict] = {}
         for i in self.axes:
             node = client.node(i)
-            # the drive's PDO configuration is the EDS default (its mapping is fixed)
-            node.tpdo.read(from_od=True)
-            node.rpdo.read(from_od=True)
-            rpdo, target = _find(node.rpdo, 0x607A)
-            _, cw = _find(node.rpdo, 0x6040)
-            tpdo_pos, pos = _find(node.tpdo, 0x6064)
-            _, sw = _find(node.tpdo, 0x6041)
+            # the drive's PDO configuration as it is (a master may have remapped and stored it)
+            node.tpdo.read()
+            node.rpdo.read()
+            rpdo, target = _find(node.rpdo, 0x607A, also=0x6040)
+            _, cw = _find(node.rpdo, 0x6040, also=0x607A)
+            tpdo_pos, pos = _find(node.tpdo, 0x6064, also=0x6041)
+            _, sw = _find(node.tpdo, 0x6041, also=0x6064)
             self._pdo[i] = {"rpdo": rpdo, "target": target, "cw": cw, "tpdo": tpdo_pos,
                             "position": pos, "statusword": sw}
             client.start(i)

@@ -140,18 +140,23 @@ TEST(canopen_sdo_upload_every_object)
         {0x1016, 4, 0},
         {0x1017, 0, 100},        {0x1018, 0, 4}, {0x1018, 1, 0},    {0x1018, 2, 18498},
         {0x1018, 3, 1},          {0x1018, 4, 2},
+        {0x1010, 0, 3},          {0x1010, 1, 1},                    {0x1010, 3, 1},
+        {0x1011, 0, 3},          {0x1011, 2, 1},
+        /* CiA 402's predefined PDO set, PDO 5 the torque one (not valid) */
         {0x1400, 0, 2},          {0x1400, 1, 0x202},                {0x1400, 2, 255},
-        {0x1401, 0, 2},          {0x1401, 1, 0x80000302},  {0x1401, 2, 255},
-        {0x1600, 0, 2},          {0x1600, 1, 0x60400010},           {0x1600, 2, 0x607A0020},
-        {0x1601, 0, 2},          {0x1601, 1, 0x60400010},           {0x1601, 2, 0x60FF0020},
+        {0x1401, 1, 0x302},      {0x1402, 1, 0x402},                {0x1403, 1, 0x502},
+        {0x1404, 1, 0x80000682},
+        {0x1600, 0, 1},          {0x1600, 1, 0x60400010},           {0x1600, 2, 0},
+        {0x1601, 0, 2},          {0x1601, 1, 0x60400010},           {0x1601, 2, 0x60600008},
+        {0x1602, 0, 2},          {0x1602, 2, 0x607A0020},           {0x1603, 2, 0x60FF0020},
+        {0x1604, 0, 2},          {0x1604, 2, 0x60710010},           {0x1604, 8, 0},
         {0x1800, 0, 5},          {0x1800, 1, 0x40000182},           {0x1800, 2, 255},
         {0x1800, 3, 50},         {0x1800, 5, 20},
-        {0x1801, 0, 5},          {0x1801, 1, 0xC0000282},  {0x1801, 2, 255},
-        {0x1801, 3, 50},         {0x1801, 5, 20},
-        {0x1A00, 0, 2},          {0x1A00, 1, 0x60410010},           {0x1A00, 2, 0x60640020},
-        {0x1A01, 0, 2},          {0x1A01, 1, 0x60410010},           {0x1A01, 2, 0x606C0020},
-        {0x1A02, 0, 2},          {0x1A02, 1, 0x60410010},           {0x1A02, 2, 0x60770010},
-        {0x1402, 1, 0x80000402}, {0x1602, 2, 0x60710010},           {0x1802, 1, 0xC0000382},
+        {0x1801, 1, 0x40000282}, {0x1801, 5, 100},                    {0x1802, 1, 0x40000382},
+        {0x1803, 1, 0xC0000482}, {0x1804, 1, 0xC00006C2},           {0x1804, 3, 50},
+        {0x1A00, 0, 1},          {0x1A00, 1, 0x60410010},
+        {0x1A01, 0, 2},          {0x1A01, 1, 0x60410010},           {0x1A01, 2, 0x60610008},
+        {0x1A02, 2, 0x60640020}, {0x1A03, 2, 0x606C0020},           {0x1A04, 2, 0x60770010},
         {0x6007, 0, 1},
         {0x603F, 0, 0},          {0x6040, 0, 0},                    {0x6041, 0, 0x0240},
         {0x605A, 0, 6},          {0x6060, 0, 1},                    {0x6061, 0, 1},
@@ -260,7 +265,7 @@ TEST(canopen_sdo_abort_codes)
     CHECK_EQ_INT(sdo_write(1, 0x1000, 0, 0, 4), 0x06010002);
     CHECK_EQ_INT(sdo_write(1, 0x6041, 0, 0, 2), 0x06010002);
     CHECK_EQ_INT(sdo_write(1, 0x6064, 0, 0, 4), 0x06010002); /* Present Position */
-    CHECK_EQ_INT(sdo_write(1, 0x1A00, 1, 0, 4), 0x06010002); /* static mapping */
+    CHECK_EQ_INT(sdo_write(1, 0x1A00, 0, 0, 1), 0x08000022); /* mapping of a valid PDO */
     CHECK_EQ_INT(sdo_write(1, 0x2000, 0, 0, 4), 0x06020000);
     CHECK_EQ_INT(sdo_write(1, 0x1017, 0, 10, 4), 0x06070010);
     CHECK_EQ_INT(sdo_write(1, 0x6040, 0, 6, 1), 0x06070010);
@@ -330,26 +335,26 @@ TEST(canopen_rpdo_sets_the_axis_goal)
     uint8_t rpdo[6];
     coc_put_le(rpdo, 0x1F, 2); /* enable operation + new set-point */
     coc_put_le(rpdo + 2, 3000, 4);
-    coc_send(&fw, 0x202, rpdo, 6); /* pre-operational: not processed */
+    coc_send(&fw, 0x402, rpdo, 6); /* pre-operational: not processed */
     CHECK_EQ_INT(fw.axis[1].goal_position, 0);
     coc_nmt(&fw, 0x01, 0);
-    coc_send(&fw, 0x202, rpdo, 6);
+    coc_send(&fw, 0x402, rpdo, 6);
     CHECK_EQ_INT(fw.axis[1].goal_position, 3000);
     CHECK_EQ_INT((int32_t)fw_table_read(&fw, 1, 116, 4), 3000); /* Goal Position */
     CHECK_EQ_INT(sdo_value(2, 0x607A, 0), 3000);
     CHECK_EQ_INT(fw.axis[0].goal_position, 0); /* node 1 untouched */
     /* a frame shorter than the mapping is not processed */
     coc_put_le(rpdo, 0x0F, 2);
-    coc_send(&fw, 0x202, rpdo, 2);
+    coc_send(&fw, 0x402, rpdo, 2);
     CHECK_EQ_INT(sdo_value(2, 0x6040, 0), 0x1F);
     /* an invalid RPDO (bit 31) is not received */
-    CHECK_EQ_INT(sdo_write(2, 0x1400, 1, 0x80000202, 4), 0);
+    CHECK_EQ_INT(sdo_write(2, 0x1402, 1, 0x80000402, 4), 0);
     coc_put_le(rpdo, 0x0F, 2);
-    coc_send(&fw, 0x202, rpdo, 6);
+    coc_send(&fw, 0x402, rpdo, 6);
     CHECK_EQ_INT(sdo_value(2, 0x6040, 0), 0x1F);
 }
 
-/* The torque PDOs (not valid by default): RPDO3 = controlword + target torque, TPDO3 =
+/* The torque PDOs (not valid by default): RPDO5 = controlword + target torque, TPDO5 =
  * statusword + torque actual value, for cyclic synchronous torque at each SYNC. */
 TEST(canopen_torque_pdos)
 {
@@ -357,21 +362,21 @@ TEST(canopen_torque_pdos)
     coc_tick_ms(&fw, 1);
     CHECK_EQ_INT(sdo_write(1, 0x6060, 0, 10, 1), 0);
     enable(1);
-    CHECK_EQ_INT(sdo_write(1, 0x1402, 1, 0x401, 4), 0);        /* RPDO3 valid */
-    CHECK_EQ_INT(sdo_write(1, 0x1802, 1, 0x40000381, 4), 0);   /* TPDO3 valid ... */
-    CHECK_EQ_INT(sdo_write(1, 0x1802, 2, 1, 1), 0);            /* ... at every SYNC */
+    CHECK_EQ_INT(sdo_write(1, 0x1404, 1, 0x681, 4), 0);        /* RPDO5 valid */
+    CHECK_EQ_INT(sdo_write(1, 0x1804, 1, 0x400006C1, 4), 0);   /* TPDO5 valid ... */
+    CHECK_EQ_INT(sdo_write(1, 0x1804, 2, 1, 1), 0);            /* ... at every SYNC */
     coc_nmt(&fw, 0x01, 0);
     uint8_t rpdo[4];
     coc_put_le(rpdo, 0x0F, 2);
     coc_put_le(rpdo + 2, (uint16_t)-250, 2);
-    coc_send(&fw, 0x401, rpdo, 4);
+    coc_send(&fw, 0x681, rpdo, 4);
     CHECK_EQ_INT(fw.axis[0].goal_current_mA, -750);
     CHECK_EQ_INT((int16_t)fw_table_read(&fw, 0, 102, 2), -750);
     hal_test_current_mA[0] = -600;
     coc_tick_ms(&fw, 1);
     hal_test_can_clear();
     coc_send(&fw, 0x080, NULL, 0); /* SYNC */
-    const hal_test_can_frame_t *f = coc_last(0x381);
+    const hal_test_can_frame_t *f = coc_last(0x6C1);
     CHECK(f != NULL);
     CHECK_EQ_INT(f->len, 4);
     CHECK_EQ_INT(coc_le(f->data, 2) & 0x6F, 0x27);              /* OPERATION ENABLED */
@@ -388,16 +393,24 @@ TEST(canopen_tpdo_on_change_and_cyclic)
     CHECK_EQ_INT(coc_count(0x181), 0); /* pre-operational */
     coc_nmt(&fw, 0x01, 1);
     coc_tick_ms(&fw, 1);
-    CHECK_EQ_INT(coc_count(0x181), 1); /* at once when started */
-    const hal_test_can_frame_t *f = coc_last(0x181);
+    /* at once when started: TPDO1 statusword, TPDO2 + mode display, TPDO3 + position */
+    CHECK_EQ_INT(coc_count(0x181), 1);
+    CHECK_EQ_INT(coc_last(0x181)->len, 2);
+    CHECK_EQ_INT(coc_le(coc_last(0x181)->data, 2), 0x0240);
+    CHECK_EQ_INT(coc_count(0x281), 1);
+    CHECK_EQ_INT(coc_last(0x281)->len, 3);
+    CHECK_EQ_INT(coc_last(0x281)->data[2], 1); /* profile position */
+    const hal_test_can_frame_t *f = coc_last(0x381);
     CHECK_EQ_INT(f->len, 6);
     CHECK_EQ_INT(coc_le(f->data, 2), 0x0240);
     CHECK_EQ_INT(coc_le(f->data + 2, 4), 0);
-    CHECK_EQ_INT(coc_count(0x281), 0); /* TPDO2 is not valid by default */
-    /* unchanged: every event timer (20 ms) */
+    CHECK_EQ_INT(coc_count(0x481), 0); /* TPDO4 is not valid by default */
+    /* unchanged: every event timer, TPDO1 20 ms, TPDO2/3 100 ms */
     hal_test_can_clear();
     coc_tick_ms(&fw, 100);
     CHECK_EQ_INT(coc_count(0x181), 5);
+    CHECK_EQ_INT(coc_count(0x281), 1);
+    CHECK_EQ_INT(coc_count(0x381), 1);
     /* a change goes out at the next tick after the inhibit time (5 ms) */
     hal_test_can_clear();
     coc_tick_ms(&fw, 10);
@@ -405,6 +418,7 @@ TEST(canopen_tpdo_on_change_and_cyclic)
     CHECK_EQ_INT(sdo_write(1, 0x6040, 0, 0x06, 2), 0);
     coc_tick_ms(&fw, 1);
     CHECK_EQ_INT(coc_count(0x181), 1);
+    CHECK_EQ_INT(coc_count(0x381), 1);
     CHECK_EQ_INT(coc_le(coc_last(0x181)->data, 2) & 0x6F, 0x21);
     /* two changes inside the inhibit time: the second waits for it */
     CHECK_EQ_INT(sdo_write(1, 0x6040, 0, 0x07, 2), 0);
@@ -419,14 +433,14 @@ TEST(canopen_tpdo_on_change_and_cyclic)
         fw_encoder_edge(&fw, 0, gray[i % 4]);
     hal_test_can_clear();
     coc_tick_ms(&fw, 5);
-    CHECK_EQ_INT(coc_count(0x181), 1);
-    CHECK_EQ_INT((int32_t)coc_le(coc_last(0x181)->data + 2, 4), 8);
-    /* TPDO2 enabled: statusword + velocity actual */
-    CHECK_EQ_INT(sdo_write(1, 0x1801, 1, 0x40000281, 4), 0);
+    CHECK_EQ_INT(coc_count(0x381), 1);
+    CHECK_EQ_INT((int32_t)coc_le(coc_last(0x381)->data + 2, 4), 8);
+    /* TPDO4 enabled: statusword + velocity actual */
+    CHECK_EQ_INT(sdo_write(1, 0x1803, 1, 0x40000481, 4), 0);
     hal_test_can_clear();
     coc_tick_ms(&fw, 1);
-    CHECK_EQ_INT(coc_count(0x281), 1);
-    CHECK_EQ_INT(coc_last(0x281)->len, 6);
+    CHECK_EQ_INT(coc_count(0x481), 1);
+    CHECK_EQ_INT(coc_last(0x481)->len, 6);
     /* stopped: no PDOs */
     coc_nmt(&fw, 0x02, 1);
     hal_test_can_clear();
@@ -439,29 +453,29 @@ TEST(canopen_sync_pdos)
     coc_boot(&fw, 1);
     coc_tick_ms(&fw, 1);
     CHECK_EQ_INT(sdo_write(1, 0x1800, 2, 2, 1), 0);  /* TPDO1 every 2nd SYNC */
-    CHECK_EQ_INT(sdo_write(1, 0x1400, 2, 0, 1), 0);  /* RPDO1 applied at the next SYNC */
-    CHECK_EQ_INT(sdo_write(1, 0x1801, 1, 0x40000281, 4), 0);
-    CHECK_EQ_INT(sdo_write(1, 0x1801, 2, 0, 1), 0);  /* TPDO2 at a SYNC after a change */
+    CHECK_EQ_INT(sdo_write(1, 0x1402, 2, 0, 1), 0);  /* RPDO3 applied at the next SYNC */
+    CHECK_EQ_INT(sdo_write(1, 0x1803, 1, 0x40000481, 4), 0);
+    CHECK_EQ_INT(sdo_write(1, 0x1803, 2, 0, 1), 0);  /* TPDO4 at a SYNC after a change */
     coc_nmt(&fw, 0x01, 1);
     hal_test_can_clear();
     coc_tick_ms(&fw, 100);
     CHECK_EQ_INT(coc_count(0x181), 0); /* synchronous: no event timer */
     coc_send(&fw, 0x080, NULL, 0);
     CHECK_EQ_INT(coc_count(0x181), 0);
-    CHECK_EQ_INT(coc_count(0x281), 1);
+    CHECK_EQ_INT(coc_count(0x481), 1);
     coc_send(&fw, 0x080, NULL, 0);
     CHECK_EQ_INT(coc_count(0x181), 1);
-    CHECK_EQ_INT(coc_count(0x281), 1); /* unchanged */
+    CHECK_EQ_INT(coc_count(0x481), 1); /* unchanged */
     uint8_t rpdo[6];
     coc_put_le(rpdo, 0x06, 2);
     coc_put_le(rpdo + 2, 0, 4);
     hal_test_can_clear();
-    coc_send(&fw, 0x201, rpdo, 6);
+    coc_send(&fw, 0x401, rpdo, 6);
     CHECK_EQ_INT(fw.can[0].drive.controlword, 0); /* held until the SYNC */
     uint8_t counter = 1;
     coc_send(&fw, 0x080, &counter, 1);
     CHECK_EQ_INT(fw.can[0].drive.controlword, 6);
     /* the SYNC's TPDO is sampled after its RPDO took effect */
-    CHECK_EQ_INT(coc_count(0x281), 1);
-    CHECK_EQ_INT(coc_le(coc_last(0x281)->data, 2) & 0x6F, 0x21);
+    CHECK_EQ_INT(coc_count(0x481), 1);
+    CHECK_EQ_INT(coc_le(coc_last(0x481)->data, 2) & 0x6F, 0x21);
 }

@@ -251,7 +251,7 @@ TEST(cia402_profile_position_handshake)
     /* a PDO target beyond 0x607D is clamped, and says so in bit 11 */
     coc_nmt(&fw, 0x01, 1);
     uint8_t rpdo[6] = {0x1F, 0x00, 0x00, 0x00, 0x20, 0x00}; /* 0x200000 counts */
-    coc_send(&fw, 0x201, rpdo, 6);
+    coc_send(&fw, 0x401, rpdo, 6); /* RPDO3: controlword + target */
     CHECK_EQ_INT(fw.axis[0].goal_position, 1048575);
     CHECK_EQ_INT(sw() & 0x0800, 0x0800);
     CHECK_EQ_INT((int32_t)fw_table_read(&fw, 0, 116, 4), 1048575);
