@@ -4,11 +4,21 @@ the numerical IK solver into host._ik.
 Both are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at run
 time); sim_device/native.py loads _native's C entry points with ctypes from the module's own file,
 host/arm/ik.py calls host._ik's functions directly.
+
+Where the simavr and libelf headers are present, also the avr tier's harness,
+sim_device.avr._harness (a library for ctypes, sim_device/avr/board.py); where they are not, the
+install goes on without it and the avr tier's error names the missing Debian packages
+(sim_device/avr/build_config.py decides both).
 """
 
+import importlib.util
+import sys
 from glob import glob
+from pathlib import Path
 
 from setuptools import Extension, setup
+
+ROOT = Path(__file__).resolve().parent
 
 # motor_models/csrc: the DH step and the Cholesky solve that the arm plant and the IK share
 sources = sorted(
@@ -43,4 +53,37 @@ ik = Extension(
     depends=sorted(glob("host/csrc/*.h") + glob("motor_models/csrc/*.h")),
 )
 
-setup(ext_modules=[native, ik])
+
+
+def _build_config():
+    """sim_device/avr/build_config.py by its path: the package is not importable yet."""
+    spec = importlib.util.spec_from_file_location(
+        "hilbridge_avr_build_config", ROOT / "sim_device" / "avr" / "build_config.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def avr_harness(lacking=None):
+    """The harness extension, or None (and a note why on stderr) without simavr's headers
+    (lacking: the (header, package) pairs build_config.missing() finds, by default)."""
+    cfg = _build_config()
+    lacking = cfg.missing() if lacking is None else lacking
+    if lacking:
+        print(f"hilbridge: the avr tier's harness is not built: {cfg.missing_text(lacking)}",
+              file=sys.stderr)
+        return None
+    return Extension(
+        "sim_device.avr._harness",
+        sources=cfg.sources(ROOT),
+        include_dirs=list(cfg.INCLUDE_DIRS),
+        libraries=list(cfg.LIBRARIES),
+        extra_compile_args=list(cfg.COMPILE_ARGS),
+        depends=sorted(glob("sim_device/avr/*.h") + glob("sim_device/csrc/*.h")
+                       + glob("motor_models/csrc/*.h")),
+    )
+
+
+# setuptools runs this file as __main__ (build_meta, pip); tests load it to call avr_harness()
+if __name__ == "__main__":
+    setup(ext_modules=[native, ik] + [e for e in (avr_harness(),) if e is not None])

@@ -48,11 +48,18 @@ def _physics_dt_s(args) -> float | None:
 
 
 def _check_avr(args) -> None:
-    """What --tier avr cannot do, refused before a board is made."""
+    """What --tier avr cannot do, refused before a board is made: an --elf that is no AVR build
+    for a board the tier has (or not --board's chip), a harness or ELF not built here."""
     from sim_device.avr import unavailable_reason
+    from sim_device.avr.board import board_of_elf
     from sim_device.avr.serve import AVR_CONTROL_HZ
 
-    if (why := unavailable_reason()) is not None:
+    if args.elf is not None:
+        try:
+            board_of_elf(args.elf, args.board)
+        except ValueError as exc:
+            raise UsageError(f"--elf {exc}") from None
+    if (why := unavailable_reason(args.elf)) is not None:
         raise HilbridgeError(f"--tier avr: {why}")
     if args.can is not None:
         raise UsageError("--tier avr: the Mega build has no CAN bus (FW_NO_CAN); drop --can")
@@ -69,7 +76,7 @@ def _robot_board(args):
         if args.tier == "avr":  # the Mega 2560 ELF in simavr, the same arm plant on its pins
             from sim_device.avr.serve import avr_robot_board
 
-            board = avr_robot_board(model, _physics_dt_s(args))
+            board = avr_robot_board(model, _physics_dt_s(args), elf=args.elf, board=args.board)
         else:
             from sim_device.robot import robot_board
 
@@ -90,22 +97,28 @@ def _axes_board(args):
         preset = get_preset(args.motor)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if args.tier == "avr":  # the Mega 2560 ELF in simavr (sim_device/avr)
-        from sim_device.avr.serve import avr_board
+    if args.tier == "avr":  # the Mega 2560 ELF (or --elf) in simavr (sim_device/avr)
+        from sim_device.avr.board import BOARDS
+        from sim_device.avr.serve import avr_board, avr_elf
+
+        name, _ = avr_elf(args.elf, args.board)
+        axes = args.axes if args.axes is not None else BOARDS[name].axes
 
         def make():
-            return avr_board(args.axes, preset.drive, _physics_dt_s(args))
+            return avr_board(axes, preset.drive, _physics_dt_s(args), elf=args.elf,
+                             board=args.board)
     else:
         # The native extension is loaded only when a board is made: other commands need not
         # load it.
         from sim_device.board import Board
         from sim_device.native import FW_MAX_AXES
 
-        if not 1 <= args.axes <= FW_MAX_AXES:
-            raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {args.axes}")
+        axes = args.axes if args.axes is not None else FW_MAX_AXES
+        if not 1 <= axes <= FW_MAX_AXES:
+            raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes}")
 
         def make():
-            return Board(axes=args.axes, motor=preset.drive, control_hz=args.control_hz,
+            return Board(axes=axes, motor=preset.drive, control_hz=args.control_hz,
                          physics_dt_s=_physics_dt_s(args))
     try:
         return make(), preset.name
@@ -116,6 +129,8 @@ def _axes_board(args):
 def _make_board(args):
     if args.tier == "avr":
         _check_avr(args)
+    elif args.elf is not None or args.board is not None:
+        raise UsageError("--elf and --board are for --tier avr")
     return _robot_board(args) if args.robot else _axes_board(args)
 
 
@@ -188,8 +203,9 @@ class Emulate(Command):
     def add_arguments(self, p: argparse.ArgumentParser) -> None:
         # argparse's own errors print the usage too; this command promises one line.
         p.error = types.MethodType(_one_line_error, p)
-        p.add_argument("--axes", type=int, default=3,
-                       help="axes = Dynamixel IDs 1..N (N up to the firmware's FW_MAX_AXES)")
+        p.add_argument("--axes", type=int,
+                       help="axes = Dynamixel IDs 1..N (default and most: the firmware's "
+                            "FW_MAX_AXES, 3; on --tier avr the board's: Mega 3, Uno 2)")
         p.add_argument("--motor", default="seed004", help="drive preset (see --list-motors)")
         p.add_argument("--robot", metavar="NAME|FILE",
                        help="serve a robot description instead of --axes/--motor: its joints' "
@@ -207,6 +223,12 @@ class Emulate(Command):
         p.add_argument("--tier", choices=("native", "avr"), default="native",
                        help="native: the host build; avr: the Mega 2560 ELF run in simavr "
                             "(make firmware-avr avr-sim)")
+        p.add_argument("--elf", metavar="FILE",
+                       help="--tier avr: run this build of the sketch (an ATmega2560 or "
+                            "ATmega328P ELF; default: the checkout's build/avr/hilbridge-mega.elf)")
+        p.add_argument("--board", choices=("mega", "uno"),
+                       help="--tier avr: the board the ELF is for (default: the ELF's chip; "
+                            "without --elf the checkout's build for it)")
         p.add_argument("--can", metavar="[HOST:]PORT",
                        help="also serve the CANopen bus as socketcand on loopback HOST:PORT "
                             "(0: free)")

@@ -1,12 +1,15 @@
 """AvrBoard: the lockstep API of sim_device.board.Board on the avr tier (sim_device/avr/harness.h).
 
-The library and the ELF are built by `make avr-sim firmware-avr` (never at import or run time);
-HILBRIDGE_AVR_LIB and HILBRIDGE_AVR_ELF override where they are looked for.
+The harness library is the extension sim_device.avr._harness that `pip install` builds where the
+simavr headers are (setup.py, build_config.py), else `make avr-sim`'s build/avr/libhbavr.so; the
+ELFs are `make firmware-avr`'s, or any build of the sketch given as elf= (never built at import or
+run time). HILBRIDGE_AVR_LIB and HILBRIDGE_AVR_ELF override where they are looked for.
 """
 
 from __future__ import annotations
 
 import ctypes
+import importlib.machinery
 import math
 import os
 from collections.abc import Sequence
@@ -27,11 +30,26 @@ from pathlib import Path
 
 from motor_models.dc_motor import Drive
 from sim_device.arm import ArmDrive, ArmParams
+from sim_device.avr import build_config
+from sim_device.avr.elf import elf_mcu
 from sim_device.board import LockstepBoard
 from sim_device.native import PlantParams
 
 ROOT = Path(__file__).resolve().parents[2]
-LIB_PATH = Path(os.environ.get("HILBRIDGE_AVR_LIB", ROOT / "build" / "avr" / "libhbavr.so"))
+
+
+def _harness_path() -> Path:
+    """HILBRIDGE_AVR_LIB, else the installed extension beside this file, else make's build."""
+    if env := os.environ.get("HILBRIDGE_AVR_LIB"):
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        if (here / f"_harness{suffix}").is_file():
+            return here / f"_harness{suffix}"
+    return ROOT / "build" / "avr" / "libhbavr.so"
+
+
+LIB_PATH = _harness_path()
 ELF_PATH = Path(os.environ.get("HILBRIDGE_AVR_ELF", ROOT / "build" / "avr" / "hilbridge-mega.elf"))
 AVR_MAX_AXES = 3
 F_CPU_HZ = 16_000_000
@@ -44,6 +62,7 @@ class Chip:
     interrupt's flag to its vector (ATmega2560 datasheet 7.8: 5, ATmega328P 6.7: 4)."""
 
     name: str
+    mcu: str  # avr-gcc's -mmcu name, as elf.elf_mcu reads it from an ELF
     elf: Path
     axes: int
     ram_end: int
@@ -57,11 +76,12 @@ class Chip:
 
 # The boards `make firmware-avr` builds (firmware/arduino/avr.mk), by their build names.
 BOARDS = {
-    "mega": Chip("ATmega2560", ELF_PATH, 3, 0x21FF,
+    "mega": Chip("ATmega2560", "atmega2560", ELF_PATH, 3, 0x21FF,
                  {"INT0": 1, "USART0_RX": 25}, 5),
-    "mega-1axis": Chip("ATmega2560", ELF_PATH.with_name("hilbridge-mega-1axis.elf"), 1, 0x21FF,
+    "mega-1axis": Chip("ATmega2560", "atmega2560",
+                       ELF_PATH.with_name("hilbridge-mega-1axis.elf"), 1, 0x21FF,
                        {"INT0": 1, "USART0_RX": 25}, 5),
-    "uno": Chip("ATmega328P", ELF_PATH.with_name("hilbridge-uno.elf"), 2, 0x08FF,
+    "uno": Chip("ATmega328P", "atmega328p", ELF_PATH.with_name("hilbridge-uno.elf"), 2, 0x08FF,
                 {"PCINT1": 4, "USART0_RX": 18}, 4),
 }
 
@@ -113,13 +133,47 @@ class ProbeStats:
         return self.total / self.count if self.count else math.nan
 
 
-def unavailable_reason() -> str | None:
-    """Why the avr tier cannot run here (None if it can)."""
-    if not LIB_PATH.exists():
-        return f"{LIB_PATH} not built (needs libsimavr-dev libelf-dev; `make avr-sim`)"
-    if not ELF_PATH.exists():
+# The core (EF_AVR_MACH) a board's chip has, for an ELF without a device note (elf.py).
+CORE_OF_MCU = {"atmega2560": "avr6", "atmega328p": "avr5"}
+
+
+def harness_missing_reason(lib_path: Path | None = None,
+                           lacking: list[tuple[str, str]] | None = None) -> str | None:
+    """Why the harness library is not there (None if it is): the headers its build needs that
+    this machine lacks, named with their Debian packages, or how to build it."""
+    lib_path = LIB_PATH if lib_path is None else lib_path
+    if lib_path.exists():
+        return None
+    lacking = build_config.missing() if lacking is None else lacking
+    if lacking:
+        return (f"the simavr harness is not built: {build_config.missing_text(lacking)}, then "
+                "reinstall hilbridge (pip install .)")
+    return ("the simavr harness is not built: reinstall hilbridge (pip install .; the headers "
+            "are here now) or run `make avr-sim` in a checkout")
+
+
+def board_of_elf(elf: str | os.PathLike, board: str | None = None) -> str:
+    """The BOARDS name an ELF runs on: the board whose chip it was built for, which must be
+    `board` when one is given. ValueError (one line naming the file) for anything else."""
+    mcu = elf_mcu(elf)
+    names = [n for n in ("mega", "uno") if mcu in (BOARDS[n].mcu, CORE_OF_MCU[BOARDS[n].mcu])]
+    if not names:
+        chips = ", ".join(f"{BOARDS[n].mcu} (--board {n})" for n in ("mega", "uno"))
+        raise ValueError(f"{elf}: built for {mcu}; the avr tier runs {chips}")
+    if board is not None and board not in names:
+        raise ValueError(f"{elf}: built for {mcu}, but --board {board} is an "
+                         f"{BOARDS[board].mcu}")
+    return names[0]
+
+
+def unavailable_reason(elf: str | os.PathLike | None = None) -> str | None:
+    """Why the avr tier cannot run here (None if it can): the harness, or the ELF to run (the
+    Mega build without `elf`)."""
+    if (why := harness_missing_reason()) is not None:
+        return why
+    if elf is None and not ELF_PATH.exists():
         return (f"{ELF_PATH} not built (needs gcc-avr avr-libc arduino-core-avr; "
-                "`make firmware-avr`)")
+                "`make firmware-avr` in a checkout), or give --elf FILE")
     return None
 
 
@@ -133,7 +187,7 @@ _lib = None
 def lib() -> ctypes.CDLL:
     global _lib
     if _lib is None:
-        if (why := unavailable_reason()) is not None:
+        if (why := harness_missing_reason()) is not None:
             raise RuntimeError(f"avr tier unavailable: {why}")
         L = ctypes.CDLL(str(LIB_PATH))
         sigs = {

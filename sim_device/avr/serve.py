@@ -1,6 +1,7 @@
 """`hilbridge emulate --tier avr`: the avr board on a pty, paced to the wall clock.
 
     board = avr_board(axes=3, motor=get_drive("seed004"))     # or avr_robot_board(model)
+    board = avr_board(2, motor, elf="my-uno-build.elf")        # a user's build of the sketch
     with AvrPtyServer(board) as server:
         print(server.port)
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 import ctypes
 
 from motor_models.dc_motor import Drive
-from sim_device.avr.board import AVR_MAX_AXES, AvrBoard, lib
+from sim_device.avr.board import BOARDS, AvrBoard, board_of_elf, lib
 from sim_device.realtime import PtyServer
 from sim_device.robot import robot_axes
 
@@ -21,21 +22,38 @@ def _step(physics_dt_s: float | None) -> dict:
     return {} if physics_dt_s is None else {"physics_dt_s": physics_dt_s}
 
 
-def avr_board(axes: int, motor: Drive, physics_dt_s: float | None = None) -> AvrBoard:
-    """The Mega 2560 ELF in simavr driving `axes` axes of one drive; ValueError beyond the Mega's
-    axes. (sim_device.avr.unavailable_reason says first whether the avr tier is built.)"""
-    if not 1 <= axes <= AVR_MAX_AXES:
-        raise ValueError(f"--axes must be 1..{AVR_MAX_AXES} on the Mega, got {axes}")
-    return AvrBoard(axes=axes, motor=motor, **_step(physics_dt_s))
+def avr_elf(elf=None, board: str | None = None) -> tuple[str, object]:
+    """The (board name, ELF path) to run: `elf` (a user's build; its chip must be `board`'s when
+    one is given), else the checkout's build for `board` (default the Mega). ValueError, one line,
+    for an ELF that is no build for a board the tier has."""
+    if elf is None:
+        name = board or "mega"
+        return name, BOARDS[name].elf
+    return board_of_elf(elf, board), elf
 
 
-def avr_robot_board(model, physics_dt_s: float | None = None) -> AvrBoard:
-    """The AvrBoard serving a robot description (sim_device.robot.robot_axes) on the
-    Mega; ValueError for more joints than the Mega has axes."""
-    if len(model.joints) > AVR_MAX_AXES:
-        raise ValueError(f"{model.name} has {len(model.joints)} joints; the Mega build serves "
-                         f"at most {AVR_MAX_AXES} axes")
-    return AvrBoard(**robot_axes(model), **_step(physics_dt_s))
+def avr_board(axes: int, motor: Drive, physics_dt_s: float | None = None, elf=None,
+              board: str | None = None) -> AvrBoard:
+    """The ELF (avr_elf: `elf`, else the checkout's Mega or `board` build) in simavr driving
+    `axes` axes of one drive; ValueError beyond the board's axes or for an ELF it cannot run.
+    (sim_device.avr.unavailable_reason says first whether the avr tier is built.)"""
+    name, path = avr_elf(elf, board)
+    chip = BOARDS[name]
+    if not 1 <= axes <= chip.axes:
+        raise ValueError(f"--axes must be 1..{chip.axes} on the {name} ({chip.name}), got {axes}")
+    return AvrBoard(axes=axes, motor=motor, elf=path, **_step(physics_dt_s))
+
+
+def avr_robot_board(model, physics_dt_s: float | None = None, elf=None,
+                    board: str | None = None) -> AvrBoard:
+    """The AvrBoard serving a robot description (sim_device.robot.robot_axes) on the ELF
+    (avr_elf); ValueError for more joints than its board has axes."""
+    name, path = avr_elf(elf, board)
+    axes = BOARDS[name].axes
+    if len(model.joints) > axes:
+        raise ValueError(f"{model.name} has {len(model.joints)} joints; the {name} build serves "
+                         f"at most {axes} axes")
+    return AvrBoard(**robot_axes(model), elf=path, **_step(physics_dt_s))
 
 
 class AvrPtyServer(PtyServer):
