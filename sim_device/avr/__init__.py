@@ -5,8 +5,9 @@
         status = board.transact(packet)
         board.step(0.5)
 
-Needs the Debian packages gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev and
-`make firmware-avr avr-sim` (the ELF and the harness library, build/avr/). See harness.h.
+The harness library needs the Debian packages simavr libsimavr-dev libelf-dev (`pip install`
+builds it then; or `make avr-sim`), the ELF gcc-avr avr-libc arduino-core-avr (`make
+firmware-avr`) or a build of your own (AvrBoard(elf=...), `emulate --elf`). See harness.h.
 """
 
 from sim_device.avr.board import AvrBoard, available, unavailable_reason
