@@ -1,9 +1,10 @@
-"""Build the host build of firmware/ and the C plant into one extension, sim_device._native, and
-the numerical IK solver into host._ik.
+"""Build the host build of firmware/ and the C plant into one extension, sim_device._native, the
+numerical IK solver into host._ik, the host's controllers (impedance) into host._control, and the
+host's Dynamixel codec into host._codec.
 
-Both are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at run
-time); sim_device/native.py loads _native's C entry points with ctypes from the module's own file,
-host/arm/ik.py calls host._ik's functions directly.
+All four are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at
+run time); sim_device/native.py loads _native's C entry points with ctypes from the module's own
+file, host/arm/ik.py calls host._ik's functions directly, host/dynamixel/protocol.py host._codec's.
 
 Where the simavr and libelf headers are present, also the avr tier's harness,
 sim_device.avr._harness (a library for ctypes, sim_device/avr/board.py); where they are not, the
@@ -45,10 +46,35 @@ native = Extension(
 # host._ik: the numerical IK loop (host/csrc/ik.c, called by host/arm/ik.py), same flags.
 ik = Extension(
     "host._ik",
-    sources=sorted(glob("host/csrc/*.c") + glob("motor_models/csrc/*.c")),
+    sources=sorted(glob("host/csrc/ik*.c") + glob("motor_models/csrc/*.c")),
     include_dirs=["host/csrc", "motor_models/csrc"],
     extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",
                         "-Wall", "-Wextra", "-Werror"],
+    extra_link_args=["-O3", "-flto=auto"],
+    depends=sorted(glob("host/csrc/ik*.h") + glob("motor_models/csrc/*.h")),
+)
+
+# host._codec: Dynamixel 2.0 packets for the host (host/csrc/dxl_codec*.c), with the firmware's own
+# CRC compiled in (firmware/core/crc16.c): one CRC for the board and the host, same flags.
+codec = Extension(
+    "host._codec",
+    sources=sorted(glob("host/csrc/dxl_codec*.c")) + ["firmware/core/crc16.c"],
+    include_dirs=["host/csrc", "firmware/core"],
+    extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",
+                        "-Wall", "-Wextra", "-Werror"],
+    extra_link_args=["-O3", "-flto=auto"],
+    depends=sorted(glob("host/csrc/dxl_codec*.h")) + ["firmware/core/crc16.h"],
+)
+
+# host._control: the impedance controller's step (host/csrc/impedance.c; host/arm/impedance.py
+# binds it with ctypes, as sim_device/native.py binds _native), same flags.
+control = Extension(
+    "host._control",
+    sources=sorted(glob("host/csrc/impedance*.c") + ["host/csrc/control_module.c"]
+                   + glob("motor_models/csrc/*.c")),
+    include_dirs=["host/csrc", "motor_models/csrc"],
+    extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",
+                        "-Wall", "-Wextra", "-Werror", "-fvisibility=default"],
     extra_link_args=["-O3", "-flto=auto"],
     depends=sorted(glob("host/csrc/*.h") + glob("motor_models/csrc/*.h")),
 )
@@ -86,4 +112,5 @@ def avr_harness(lacking=None):
 
 # setuptools runs this file as __main__ (build_meta, pip); tests load it to call avr_harness()
 if __name__ == "__main__":
-    setup(ext_modules=[native, ik] + [e for e in (avr_harness(),) if e is not None])
+    setup(ext_modules=[native, ik, control, codec]
+          + [e for e in (avr_harness(),) if e is not None])
