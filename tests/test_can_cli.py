@@ -120,7 +120,8 @@ def test_can_options_need_can_transport():
 
 def test_device_api_over_socketcand_and_a_second_listener(can_emulator):
     """host.connect over CAN; meanwhile a plain python-can client on the same server sees the
-    goals go out (RPDO 0x201..) and the positions come back (TPDO 0x181..)."""
+    goals go out (RPDO3 0x401..: controlword + target) and the positions come back (TPDO3
+    0x381..: statusword + position), beside the statusword's TPDO1 (0x181..)."""
     hostport, channel = can_emulator.can.removeprefix("socketcand://").split("/")
     h, p = hostport.split(":")
     spy = can.Bus(interface="socketcand", channel=channel, host=h, port=int(p))
@@ -140,7 +141,7 @@ def test_device_api_over_socketcand_and_a_second_listener(can_emulator):
             m = spy.recv(0.05)
             if m is not None:
                 ids.add(m.arbitration_id)
-        assert {0x201, 0x202, 0x203, 0x181, 0x182, 0x183} <= ids
+        assert {0x401, 0x402, 0x403, 0x381, 0x382, 0x383, 0x181, 0x182, 0x183} <= ids
     finally:
         spy.shutdown()
 

@@ -40,7 +40,8 @@ def avr_board(axes: int, motor: Drive, physics_dt_s: float | None = None, elf=No
     name, path = avr_elf(elf, board)
     chip = BOARDS[name]
     if not 1 <= axes <= chip.axes:
-        raise ValueError(f"--axes must be 1..{chip.axes} on the {name} ({chip.name}), got {axes}")
+        raise ValueError(f"--axes must be 1..{chip.axes} on the {name.capitalize()} "
+                         f"({chip.name}), got {axes}")
     return AvrBoard(axes=axes, motor=motor, elf=path, **_step(physics_dt_s))
 
 
@@ -51,8 +52,8 @@ def avr_robot_board(model, physics_dt_s: float | None = None, elf=None,
     name, path = avr_elf(elf, board)
     axes = BOARDS[name].axes
     if len(model.joints) > axes:
-        raise ValueError(f"{model.name} has {len(model.joints)} joints; the {name} build serves "
-                         f"at most {axes} axes")
+        raise ValueError(f"{model.name} has {len(model.joints)} joints; the "
+                         f"{name.capitalize()} build serves at most {axes} axes")
     return AvrBoard(**robot_axes(model), elf=path, **_step(physics_dt_s))
 
 
