@@ -172,7 +172,8 @@ def can_decoder():
     # CiA 301 expedited download of one byte (command 0x2F) and its confirmation (0x60)
     (0x605, "2f 00 14 02 fd 00 00 00",
      "SDO node 5 download request 0x1400:2 RPDO1 communication parameter: Transmission type"),
-    (0x181, "37 02 d2 04 00 00", "TPDO1 node 1 Statusword=0x0237 Position actual value=1234"),
+    (0x181, "37 02", "TPDO1 node 1 Statusword=0x0237"),  # CiA 402's predefined set
+    (0x381, "37 02 d2 04 00 00", "TPDO3 node 1 Statusword=0x0237 Position actual value=1234"),
 ])
 def test_canopen_frames_are_named(can_decoder, cob_id, data, text):
     assert describe_can(can_decoder.decode(cob_id, bytes.fromhex(data))).startswith(text)
@@ -180,12 +181,12 @@ def test_canopen_frames_are_named(can_decoder, cob_id, data, text):
 
 def test_a_confirmed_remap_changes_how_the_pdo_is_read():
     dec = CanDecoder()
-    # TPDO1 entry 2 := Velocity actual value (0x606C, 32 bits), confirmed by the drive
-    dec.decode(0x601, bytes.fromhex("23 00 1a 02 20 00 6c 60"))
-    assert dec.decode(0x181, bytes.fromhex("37 02 10 00 00 00"))["values"] == {
+    # TPDO3 entry 2 := Velocity actual value (0x606C, 32 bits), confirmed by the drive
+    dec.decode(0x601, bytes.fromhex("23 02 1a 02 20 00 6c 60"))
+    assert dec.decode(0x381, bytes.fromhex("37 02 10 00 00 00"))["values"] == {
         "Statusword": 0x237, "Position actual value": 16}  # not confirmed yet
-    dec.decode(0x581, bytes.fromhex("60 00 1a 02 00 00 00 00"))
-    assert dec.decode(0x181, bytes.fromhex("37 02 10 00 00 00"))["values"] == {
+    dec.decode(0x581, bytes.fromhex("60 02 1a 02 00 00 00 00"))
+    assert dec.decode(0x381, bytes.fromhex("37 02 10 00 00 00"))["values"] == {
         "Statusword": 0x237, "Velocity actual value": 16}
 
 
