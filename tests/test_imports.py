@@ -69,14 +69,24 @@ def _module_files(root: Path = ROOT, packages=PACKAGES) -> dict[str, Path]:
     return files
 
 
+def _extension_modules(root: Path = ROOT) -> set[str]:
+    """The compiled modules setup.py builds (`Extension("host._codec", ...)`): modules like the .py
+    ones, and leaves of the graph (C that imports none of the packages' modules)."""
+    setup = root / "setup.py"
+    tree = ast.parse(setup.read_text()) if setup.exists() else ast.Module(body=[])
+    return {node.args[0].value for node in ast.walk(tree)
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "Extension"
+            and node.args and isinstance(node.args[0], ast.Constant)}
+
+
 def _modules() -> list[str]:
     # running __main__ is its import: `python -m host` starts the CLI
     return [name for name in _module_files() if not name.endswith(".__main__")]
 
 
-def _imported(module: str, is_package: bool, node: ast.AST, known) -> set[str]:
+def _imported(module: str, is_package: bool, node: ast.AST, known, leaves=()) -> set[str]:
     """The modules of `known` one import statement names (from X import Y: X.Y when it is a
-    module, else X)."""
+    module, else X); a module of `leaves` (a compiled one) is not followed."""
     if isinstance(node, ast.Import):
         names = [alias.name for alias in node.names]
     else:
@@ -85,10 +95,12 @@ def _imported(module: str, is_package: bool, node: ast.AST, known) -> set[str]:
             package = module.split(".") if is_package else module.split(".")[:-1]
             package = package[: len(package) - node.level + 1]
             base = ".".join(package + ([base] if base else []))
-        names = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in known else base
-                 for alias in node.names]
+        names = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in known
+                 or f"{base}.{alias.name}" in leaves else base for alias in node.names]
     found = set()
     for name in names:
+        if name in leaves:
+            continue
         while name and name not in known:  # import a.b.c where only a.b is ours
             name = name.rpartition(".")[0]
         if name:
@@ -100,12 +112,14 @@ def import_graph(root: Path = ROOT, packages=PACKAGES) -> dict[str, dict[str, in
     """module -> {module it imports: line of the first such import}, for every import statement
     anywhere in the module's file."""
     files = _module_files(root, packages)
+    extensions = _extension_modules(root)
     graph: dict[str, dict[str, int]] = {}
     for module, path in files.items():
         edges = graph.setdefault(module, {})
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
-                for target in _imported(module, path.name == "__init__.py", node, files):
+                for target in _imported(module, path.name == "__init__.py", node, files,
+                                        extensions):
                     edges.setdefault(target, node.lineno)
     return graph
 
@@ -173,11 +187,14 @@ def test_the_circle_check_sees_imports_in_functions_and_relative_ones(tmp_path):
         "b.py": "from .sub.c import g\n",
         "sub/__init__.py": "",
         "sub/c.py": "from ..a import f\nimport pkg.d\n",
-        "d.py": "import pkg.sub\n",
+        "d.py": "import pkg.sub\nfrom pkg import _fast\nimport pkg._fast as f\n",
     }.items():
         (pkg / name).write_text(text)
+    # a compiled module is a module, not its package (pkg/__init__ -> a -> ... -> d -> pkg)
+    (tmp_path / "setup.py").write_text('setup(ext_modules=[Extension("pkg._fast", [])])\n')
     graph = import_graph(tmp_path, ("pkg",))
     assert graph["pkg.sub.c"] == {"pkg.a": 1, "pkg.d": 2}
+    assert graph["pkg.d"] == {"pkg.sub": 1}
     assert import_circles(graph) == [["pkg.a", "pkg.b", "pkg.sub.c"]]
     assert "pkg.a:5 imports pkg.b" in _describe(graph, ["pkg.a", "pkg.b", "pkg.sub.c"])
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 try:
-    from host import _codec
+    import host._codec as _codec
 except ImportError as exc:  # no pure-Python fallback: the extension is built with the package
     raise ImportError(
         "host._codec, the C Dynamixel codec (host/csrc/dxl_codec.c), is not built: install the "
