@@ -21,6 +21,10 @@ Number 18498): `--model xm430-w350` for every axis, `--model 1=xl430-w250,3=xl33
 (the others native); a robot description's joints can name theirs (`model = "xm430-w350"`).
 docs/compat.md lists what each profile serves.  With --eeprom FILE the board powers on with the
 EEPROM saved in FILE (if it exists) and saves its EEPROM there when it stops.
+
+With --trace FILE every packet on the pty (and every frame on the CAN bus) is recorded, decoded,
+as JSON lines (`hilbridge sniff --file FILE` prints it, `hilbridge replay FILE` sends it again);
+the `serial:` pty is then a recording proxy's, in front of the emulator's own.
 """
 
 from __future__ import annotations
@@ -58,11 +62,18 @@ def _physics_dt_s(args) -> float | None:
 
 
 def _check_avr(args) -> None:
-    """What --tier avr cannot do, refused before a board is made."""
+    """What --tier avr cannot do, refused before a board is made: an --elf that is no AVR build
+    for a board the tier has (or not --board's chip), a harness or ELF not built here."""
     from sim_device.avr import unavailable_reason
+    from sim_device.avr.board import board_of_elf
     from sim_device.avr.serve import AVR_CONTROL_HZ
 
-    if (why := unavailable_reason()) is not None:
+    if args.elf is not None:
+        try:
+            board_of_elf(args.elf, args.board)
+        except ValueError as exc:
+            raise UsageError(f"--elf {exc}") from None
+    if (why := unavailable_reason(args.elf)) is not None:
         raise HilbridgeError(f"--tier avr: {why}")
     if args.can is not None:
         raise UsageError("--tier avr: the Mega build has no CAN bus (FW_NO_CAN); drop --can")
@@ -122,7 +133,8 @@ def _robot_board(args):
         if args.tier == "avr":  # the Mega 2560 ELF in simavr, the same arm plant on its pins
             from sim_device.avr.serve import avr_robot_board
 
-            board = avr_robot_board(model, _physics_dt_s(args), **memory)
+            board = avr_robot_board(model, _physics_dt_s(args), elf=args.elf, board=args.board,
+                                    **memory)
         else:
             from sim_device.robot import robot_board
 
@@ -143,27 +155,30 @@ def _axes_board(args):
         preset = get_preset(args.motor)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if args.tier == "avr":  # the Mega 2560 ELF in simavr (sim_device/avr)
-        from sim_device.avr.serve import AVR_MAX_AXES, avr_board
+    if args.tier == "avr":  # the Mega 2560 ELF (or --elf) in simavr (sim_device/avr)
+        from sim_device.avr.board import BOARDS
+        from sim_device.avr.serve import avr_board, avr_elf
 
-        n_max = AVR_MAX_AXES
+        name, _ = avr_elf(args.elf, args.board)
+        axes = args.axes if args.axes is not None else BOARDS[name].axes
 
         def make():
-            return avr_board(args.axes, preset.drive, _physics_dt_s(args), **memory)
+            return avr_board(axes, preset.drive, _physics_dt_s(args), elf=args.elf,
+                             board=args.board, **memory)
     else:
         # The native extension is loaded only when a board is made: other commands need not
         # load it.
         from sim_device.board import Board
         from sim_device.native import FW_MAX_AXES
 
-        if not 1 <= args.axes <= FW_MAX_AXES:
-            raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {args.axes}")
-        n_max = FW_MAX_AXES
+        axes = args.axes if args.axes is not None else FW_MAX_AXES
+        if not 1 <= axes <= FW_MAX_AXES:
+            raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes}")
 
         def make():
-            return Board(axes=args.axes, motor=preset.drive, control_hz=args.control_hz,
+            return Board(axes=axes, motor=preset.drive, control_hz=args.control_hz,
                          physics_dt_s=_physics_dt_s(args), **memory)
-    memory = {"models": _models(args, min(args.axes, n_max)), "eeprom": _saved_eeprom(args)}
+    memory = {"models": _models(args, axes), "eeprom": _saved_eeprom(args)}
     try:
         return make(), preset.name
     except ValueError as exc:  # the axes, rate or step the board's config refuses
@@ -173,6 +188,8 @@ def _axes_board(args):
 def _make_board(args):
     if args.tier == "avr":
         _check_avr(args)
+    elif args.elf is not None or args.board is not None:
+        raise UsageError("--elf and --board are for --tier avr")
     if args.hand is not None and (not args.robot or args.tier != "native"):
         raise UsageError("--hand needs --robot with an arm on the native tier")
     board, label = _robot_board(args) if args.robot else _axes_board(args)
@@ -273,6 +290,28 @@ def _models_label(board) -> str:
     return ", models: " + ", ".join(f"{k + 1}={n or NATIVE}" for k, n in enumerate(names))
 
 
+# the CAN tap shares the interpreter with the CAN hub: it takes its frames in batches
+# (host.wire.trace.CanTap)
+TRACE_CAN_BATCH_S = 0.02
+
+
+def _start_trace(path: str, port: str, can_bus):
+    """A recording proxy in front of the emulator's pty (and a tap on its CAN bus) writing the
+    trace at path; (the recorder, the proxy's pty)."""
+    from host.wire.proxy import RecordingProxy
+
+    recorder = RecordingProxy(port, trace=path, source=PROG)
+    proxy_port = recorder.start()
+    if can_bus is not None:  # the hub relays every frame to a joined virtual bus: tap its channel
+        import can
+
+        channel = f"hilbridge-trace-{os.getpid()}"
+        can_bus.join_virtual(channel)
+        tap_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        recorder.watch_can(tap_bus, own=True, batch_s=TRACE_CAN_BATCH_S)
+    return recorder, proxy_port
+
+
 class Emulate(Command):
     description = __doc__
     raw_description = True
@@ -280,8 +319,9 @@ class Emulate(Command):
     def add_arguments(self, p: argparse.ArgumentParser) -> None:
         # argparse's own errors print the usage too; this command promises one line.
         p.error = types.MethodType(_one_line_error, p)
-        p.add_argument("--axes", type=int, default=3,
-                       help="axes = Dynamixel IDs 1..N (N up to the firmware's FW_MAX_AXES)")
+        p.add_argument("--axes", type=int,
+                       help="axes = Dynamixel IDs 1..N (default and most: the firmware's "
+                            "FW_MAX_AXES, 3; on --tier avr the board's: Mega 3, Uno 2)")
         p.add_argument("--motor", default="seed004", help="drive preset (see --list-motors)")
         p.add_argument("--robot", metavar="NAME|FILE",
                        help="serve a robot description instead of --axes/--motor: its joints' "
@@ -302,6 +342,12 @@ class Emulate(Command):
         p.add_argument("--tier", choices=("native", "avr"), default="native",
                        help="native: the host build; avr: the Mega 2560 ELF run in simavr "
                             "(make firmware-avr avr-sim)")
+        p.add_argument("--elf", metavar="FILE",
+                       help="--tier avr: run this build of the sketch (an ATmega2560 or "
+                            "ATmega328P ELF; default: the checkout's build/avr/hilbridge-mega.elf)")
+        p.add_argument("--board", choices=("mega", "uno"),
+                       help="--tier avr: the board the ELF is for (default: the ELF's chip; "
+                            "without --elf the checkout's build for it)")
         p.add_argument("--can", metavar="[HOST:]PORT",
                        help="also serve the CANopen bus as socketcand on loopback HOST:PORT "
                             "(0: free)")
@@ -314,6 +360,10 @@ class Emulate(Command):
         p.add_argument("--eeprom", metavar="FILE",
                        help="power on with the EEPROM saved in FILE (if it exists), save it "
                             "there on exit")
+        p.add_argument("--trace", metavar="FILE",
+                       help="record every packet (and, with --can, every CAN frame) decoded, as "
+                            "JSON lines in FILE (see `hilbridge sniff`); the pty printed is then "
+                            "a recording proxy's in front of the emulator's own")
 
     def run(self, args) -> int:
         if args.list_motors:
@@ -334,7 +384,10 @@ class Emulate(Command):
             from sim_device.avr.serve import AvrPtyServer as PtyServer
         server = PtyServer(board, can=can_bus) if can_bus is not None else PtyServer(board)
         port = server.start()
+        recorder = None
         try:
+            if args.trace:
+                recorder, port = _start_trace(args.trace, port, can_bus)
             if args.link:
                 _make_link(args.link, port)
             print(f"serial: {port}", flush=True)
@@ -345,8 +398,12 @@ class Emulate(Command):
                   f"control {1.0 / board.tick_s:g} Hz, physics step {board.step_s * 1e6:g} us",
                   flush=True)
             while not stop.wait(0.5):
-                if not server.running:
+                if not server.running or (recorder is not None and not recorder.running):
                     break
         finally:
+            if recorder is not None:
+                recorder.stop()
             _shutdown(server, board, args, port, can_bus)
+        if recorder is not None and recorder.error is not None:
+            raise HilbridgeError(f"--trace {args.trace}: {recorder.error}")
         return 0
