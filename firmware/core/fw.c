@@ -321,6 +321,9 @@ static dxl_device_t device(fw_t *fw)
 }
 
 #ifndef FW_NO_PROFILES
+#if COMPAT_CONFIG_ADDR + FW_MAX_AXES * COMPAT_CONFIG_STRIDE > HAL_EEPROM_SIZE
+#error "the board configuration records of FW_MAX_AXES axes do not fit the EEPROM"
+#endif
 /* The board configuration of axis k (compat.h): the profile it presents, native if none.  Out of
  * line: its buffer would give fw_init, inlined into the sketch's main(), a stack frame. */
 FW_OUTLINE static void load_config(fw_t *fw, uint8_t k)
