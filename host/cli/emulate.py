@@ -35,6 +35,9 @@ from host.errors import HilbridgeError, RobotDescriptionError, UsageError
 from host.robot import load_description
 
 PROG = "hilbridge emulate"
+# the native board's default: the three-joint arm most users drive (the board hosts up to
+# FW_MAX_AXES, 6 since the dual-arm study's 6-axis boards)
+DEFAULT_AXES = 3
 
 
 def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
@@ -121,7 +124,7 @@ def _axes_board(args):
         from sim_device.board import Board
         from sim_device.native import FW_MAX_AXES
 
-        axes = args.axes if args.axes is not None else FW_MAX_AXES
+        axes = args.axes if args.axes is not None else DEFAULT_AXES
         if not 1 <= axes <= FW_MAX_AXES:
             raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes}")
 
@@ -256,8 +259,8 @@ class Emulate(Command):
         # argparse's own errors print the usage too; this command promises one line.
         p.error = types.MethodType(_one_line_error, p)
         p.add_argument("--axes", type=int,
-                       help="axes = Dynamixel IDs 1..N (default and most: the firmware's "
-                            "FW_MAX_AXES, 3; on --tier avr the board's: Mega 3, Uno 2)")
+                       help=f"axes = Dynamixel IDs 1..N (default {DEFAULT_AXES}, most the "
+                            "firmware's FW_MAX_AXES, 6; on --tier avr the board's: Mega 3, Uno 2)")
         p.add_argument("--motor", default="seed004", help="drive preset (see --list-motors)")
         p.add_argument("--robot", metavar="NAME|FILE",
                        help="serve a robot description instead of --axes/--motor: its joints' "
