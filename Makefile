@@ -70,6 +70,7 @@ firmware-avr:
 	$(MAKE) -f firmware/arduino/avr.mk BOARD=mega
 	$(MAKE) -f firmware/arduino/avr.mk BOARD=uno
 	$(MAKE) -f firmware/arduino/avr.mk BOARD=mega NAME=mega-1axis AVR_DEFS=-DHB_AXES=1
+	$(MAKE) -f firmware/arduino/avr.mk BOARD=mega NAME=mega-noguard AVR_DEFS=-DHB_EDGE_GUARD_OFF
 
 firmware-size: firmware-avr
 	avr-size -C --mcu=atmega2560 build/avr/hilbridge-mega.elf
@@ -99,9 +100,10 @@ AVR_SIM_LIB := build/avr/libhbavr.so
 avr-sim: $(AVR_SIM_LIB)
 # the same plant and arm sources as the native tier (sim_device/csrc, motor_models/csrc)
 AVR_SIM_SOURCES := sim_device/avr/harness.c sim_device/csrc/plant.c sim_device/csrc/arm.c \
-    sim_device/csrc/pty_io.c $(wildcard motor_models/csrc/*.c)
+    sim_device/csrc/pty_io.c sim_device/csrc/faults.c $(wildcard motor_models/csrc/*.c)
 $(AVR_SIM_LIB): $(AVR_SIM_SOURCES) sim_device/avr/harness.h sim_device/csrc/plant.h \
-    sim_device/csrc/arm.h sim_device/csrc/pty_io.h $(wildcard motor_models/csrc/*.h)
+    sim_device/csrc/arm.h sim_device/csrc/pty_io.h sim_device/csrc/faults.h \
+    $(wildcard motor_models/csrc/*.h)
 	@mkdir -p build/avr
 	$(CC) -std=c99 -O2 -Wall -Wextra -Werror -fPIC -shared -Isim_device/csrc -Imotor_models/csrc \
 	    $(AVR_SIM_SOURCES) -lsimavr -lelf -lm -o $@

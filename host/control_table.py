@@ -10,6 +10,7 @@ CT_MODEL_NUMBER = 18498
 CT_FIRMWARE_VERSION = 1
 CT_DEFAULT_ID = 1
 CT_POSITION_LIMIT = 1048575
+CT_VELOCITY_LIMIT = 30000
 
 MODEL_NUMBER = Item(
     name="model_number", address=0, size=2, signed=False,
@@ -46,6 +47,21 @@ MOVING_THRESHOLD = Item(
     area="EEPROM", access="RW", default=80, min=0, max=1000000,
     unit="count/s", scale=1.0, si_unit="count/s",
 )
+TEMPERATURE_LIMIT = Item(
+    name="temperature_limit", address=31, size=1, signed=False,
+    area="EEPROM", access="RW", default=80, min=0, max=100,
+    unit="degC", scale=1.0, si_unit="degC",
+)
+MAX_VOLTAGE_LIMIT = Item(
+    name="max_voltage_limit", address=32, size=2, signed=False,
+    area="EEPROM", access="RW", default=550, min=0, max=700,
+    unit="0.1V", scale=0.1, si_unit="V",
+)
+MIN_VOLTAGE_LIMIT = Item(
+    name="min_voltage_limit", address=34, size=2, signed=False,
+    area="EEPROM", access="RW", default=60, min=0, max=700,
+    unit="0.1V", scale=0.1, si_unit="V",
+)
 PWM_LIMIT = Item(
     name="pwm_limit", address=36, size=2, signed=False,
     area="EEPROM", access="RW", default=885, min=0, max=885,
@@ -58,7 +74,7 @@ CURRENT_LIMIT = Item(
 )
 VELOCITY_LIMIT = Item(
     name="velocity_limit", address=44, size=4, signed=False,
-    area="EEPROM", access="RW", default=300000, min=0, max=1000000,
+    area="EEPROM", access="RW", default=30000, min=0, max=1000000,
     unit="count/s", scale=1.0, si_unit="count/s",
 )
 MAX_POSITION_LIMIT = Item(
@@ -226,6 +242,11 @@ PRESENT_INPUT_VOLTAGE = Item(
     area="RAM", access="R", default=0, min=0, max=65535,
     unit="0.1V", scale=0.1, si_unit="V",
 )
+PRESENT_TEMPERATURE = Item(
+    name="present_temperature", address=146, size=1, signed=False,
+    area="RAM", access="R", default=0, min=0, max=255,
+    unit="degC", scale=1.0, si_unit="degC",
+)
 
 ITEMS = (
     MODEL_NUMBER,
@@ -235,6 +256,9 @@ ITEMS = (
     RETURN_DELAY_TIME,
     OPERATING_MODE,
     MOVING_THRESHOLD,
+    TEMPERATURE_LIMIT,
+    MAX_VOLTAGE_LIMIT,
+    MIN_VOLTAGE_LIMIT,
     PWM_LIMIT,
     CURRENT_LIMIT,
     VELOCITY_LIMIT,
@@ -271,6 +295,7 @@ ITEMS = (
     VELOCITY_TRAJECTORY,
     POSITION_TRAJECTORY,
     PRESENT_INPUT_VOLTAGE,
+    PRESENT_TEMPERATURE,
 )
 BY_NAME = {item.name: item for item in ITEMS}
 BY_ADDRESS = {item.address: item for item in ITEMS}

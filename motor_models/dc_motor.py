@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from motor_models.thermal import ThermalParams
+
 if TYPE_CHECKING:
     import control
 
@@ -72,6 +74,7 @@ class DCMotor:
     tau_c_Nm: float
     V_supply_V: float
     source: str = ""
+    thermal: ThermalParams | None = None  # the winding's thermal model (motor_models.thermal)
 
     def __post_init__(self) -> None:
         positive = ("R_ohm", "L_H", "Kt_Nm_per_A", "Ke_V_s_per_rad", "J_kg_m2", "V_supply_V")

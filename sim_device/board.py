@@ -20,7 +20,10 @@ from motor_models.dc_motor import Drive
 from motor_models.presets import get_drive
 from sim_device import native
 from sim_device.enums import AXIS_HW_ERR_ENCODER
-from sim_device.native import FW_MAX_AXES, AxisStateC, BoardConfig, PlantParams, lib
+from sim_device.faults import Fault, FaultEvent, FaultEventC, parse_fault
+from sim_device.native import FW_MAX_AXES, AxisStateC, BoardConfig, PlantParams, ThermalC, lib
+
+FAULTS_MAX = 32  # csrc/faults.h SIM_FAULTS_MAX
 
 _HEADER = b"\xff\xff\xfd\x00"
 _TX_CHUNK = 65536
@@ -41,6 +44,8 @@ class AxisState:
     glitches: int  # double transitions injected
     present_position: int  # firmware's Present Position (132), counts
     hardware_error_status: int  # firmware's Hardware Error Status (70)
+    winding_C: float = 25.0  # the thermal model's winding (the ambient without one), deg C
+    housing_C: float = 25.0
 
     @property
     def encoder_error(self) -> bool:
@@ -134,6 +139,39 @@ class LockstepBoard:
             if self.time_s >= deadline:
                 raise TimeoutError(f"no status packet within {timeout_s} s of virtual time")
             self.run_steps(1)
+
+    # -- faults (sim_device/faults.py), on either tier --
+    def _init_faults(self, seed: int) -> None:
+        self.faults: list[Fault] = []
+        if self._c("set_fault_seed")(self.ptr, seed) != 0:
+            raise RuntimeError("the fault seed is set before the first fault")
+        self.fault_seed = seed
+
+    def add_fault(self, fault: str | Fault) -> Fault:
+        """Schedule a fault (a SPEC string or a Fault; sim_device/faults.py) from now on;
+        ValueError naming what the board cannot take."""
+        f = parse_fault(fault) if isinstance(fault, str) else fault
+        code = self._c("add_fault")(self.ptr, ctypes.byref(f.to_c(self.n_axes)))
+        if code == -2:
+            raise ValueError(f"fault {f.spec or f.kind}: {f.kind} needs independent axes (the "
+                             "arm plant has no locked joint)")
+        if code != 0:
+            raise ValueError(f"fault {f.spec or f.kind}: not taken (at most {FAULTS_MAX} "
+                             "faults a board, each a value within its kind's range)")
+        self.faults.append(f)
+        return f
+
+    def fault_events(self) -> list[FaultEvent]:
+        """The fault log since the last call: starts, ends and what each fault did, in board
+        time (sim_device/faults.py FaultEvent)."""
+        out, e = [], FaultEventC()
+        while self._c("fault_event")(self.ptr, ctypes.byref(e)):
+            out.append(FaultEvent.from_c(e))
+        return out
+
+    def _set_thermal(self) -> None:
+        for k, drive in enumerate(self.drives):
+            self._c("set_thermal")(self.ptr, k, ctypes.byref(ThermalC.from_drive(drive)))
 
     def _axis(self, i: int) -> int:
         if not 0 <= i < self.n_axes:
@@ -229,12 +267,17 @@ class Board(LockstepBoard):
     between its motor and its joint; arm_zero_rad[k] is motor k's shaft angle at joint position 0
     (the power-on shaft angle is 0), arm_update_steps the physics steps between evaluations of
     M(q) and the bias (default: every sim_device.arm.ARM_UPDATE_S).
+
+    faults: SPEC strings or Faults (sim_device/faults.py) scheduled from power-on, every random
+    draw from fault_seed; add_fault schedules more, fault_events reads the log. The winding
+    temperatures follow each motor's thermal data (motor_models.thermal; none: 25 deg C).
     """
 
     def __init__(self, axes: int = 3, motor: str | Drive | Sequence[str | Drive] = "seed004",
                  control_hz: float = 1000.0, physics_dt_s: float | None = None,
                  paced_uart: bool = False, arm=None, arm_zero_rad: Sequence[float] | None = None,
-                 arm_update_steps: int | None = None) -> None:
+                 arm_update_steps: int | None = None, faults: Sequence[str | Fault] = (),
+                 fault_seed: int = 0) -> None:
         self._ptr = None
         if not isinstance(axes, int) or not 1 <= axes <= FW_MAX_AXES:
             raise ValueError(f"axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes!r}")
@@ -250,6 +293,10 @@ class Board(LockstepBoard):
             self._attach_arm(arm, arm_zero_rad, arm_update_steps)
         self.n_axes = axes
         self._init_wire()
+        self._set_thermal()
+        self._init_faults(fault_seed)
+        for f in faults:
+            self.add_fault(f)
 
     def _free(self, ptr) -> None:
         lib.sim_board_free(ptr)
@@ -294,6 +341,11 @@ class Board(LockstepBoard):
         return lib.sim_board_baud(self.ptr)
 
     @property
+    def resets(self) -> int:
+        """The firmware's restarts since power-on (a brown-out's)."""
+        return lib.sim_board_resets(self.ptr)
+
+    @property
     def tx_dropped(self) -> int:
         """Bytes the firmware sent while the board's TX queue was full."""
         return lib.sim_board_tx_dropped(self.ptr)
@@ -327,7 +379,8 @@ class Board(LockstepBoard):
                          voltage_V=s.voltage_V, tau_load_Nm=s.tau_load_Nm, count=s.count,
                          duty=s.duty, edges=s.edges, glitches=s.glitches,
                          present_position=s.present_position,
-                         hardware_error_status=s.hardware_error_status)
+                         hardware_error_status=s.hardware_error_status, winding_C=s.winding_C,
+                         housing_C=s.housing_C)
 
     def table_read(self, i: int, address: int, size: int, signed: bool = False) -> int:
         """An item of axis i's control table, straight from the firmware (not over the wire)."""

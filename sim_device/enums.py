@@ -30,12 +30,14 @@ AXIS_HW_ERR_OVERHEATING = 0x04
 AXIS_HW_ERR_ENCODER = 0x08
 AXIS_HW_ERR_ELECTRICAL_SHOCK = 0x10
 AXIS_HW_ERR_OVERLOAD = 0x20
+AXIS_HW_ERR_CONTROL_LOST = 0x40
 AXIS_HW_ERRORS = {
     AXIS_HW_ERR_INPUT_VOLTAGE: "input_voltage",
     AXIS_HW_ERR_OVERHEATING: "overheating",
     AXIS_HW_ERR_ENCODER: "encoder",
     AXIS_HW_ERR_ELECTRICAL_SHOCK: "electrical_shock",
     AXIS_HW_ERR_OVERLOAD: "overload",
+    AXIS_HW_ERR_CONTROL_LOST: "control_lost",
 }
 
 # CiA 402 modes of operation (0x6060), and the Operating Mode each runs the axis

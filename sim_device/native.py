@@ -23,6 +23,7 @@ from ctypes import (
 
 import sim_device._native as _native_module
 from motor_models.dc_motor import Drive, motor_params
+from sim_device.faults import FaultC, FaultEventC
 
 
 class PlantParams(ctypes.Structure):
@@ -73,7 +74,23 @@ class AxisStateC(ctypes.Structure):
         ("hardware_error_status", c_uint32),
         ("edges", c_uint64),
         ("glitches", c_uint64),
+        ("winding_C", c_double),
+        ("housing_C", c_double),
     ]
+
+
+class ThermalC(ctypes.Structure):
+    """plant_thermal_params_t (all 0: no thermal model)."""
+
+    _fields_ = [("Rth1_K_per_W", c_double), ("Rth2_K_per_W", c_double), ("tau_w1_s", c_double),
+                ("tau_w2_s", c_double)]
+
+    @classmethod
+    def from_drive(cls, drive: Drive) -> ThermalC:
+        th = drive.motor.thermal
+        if th is None:
+            return cls()
+        return cls(th.Rth1_K_per_W, th.Rth2_K_per_W, th.tau_w1_s, th.tau_w2_s)
 
 
 lib = ctypes.CDLL(_native_module.__file__)
@@ -96,6 +113,13 @@ _SIGNATURES = {
     "sim_board_set_load_torque": (c_int, [c_void_p, c_uint32, c_double]),
     "sim_board_table_read": (c_uint32, [c_void_p, c_uint32, c_uint32, c_uint32]),
     "sim_board_inject_encoder_glitch": (c_int, [c_void_p, c_uint32]),
+    "sim_board_set_fault_seed": (c_int, [c_void_p, c_uint64]),
+    "sim_board_add_fault": (c_int, [c_void_p, POINTER(FaultC)]),
+    "sim_board_fault_event": (c_int, [c_void_p, POINTER(FaultEventC)]),
+    "sim_board_fault_events_lost": (c_uint32, [c_void_p]),
+    "sim_board_set_thermal": (c_int, [c_void_p, c_uint32, POINTER(ThermalC)]),
+    "sim_board_resets": (c_uint32, [c_void_p]),
+    "sim_board_tx_due_s": (c_double, [c_void_p]),
     "sim_board_serve": (c_int, [c_void_p, c_int, POINTER(c_int32)]),
     "sim_board_serve_io": (c_int, [c_void_p, c_int, c_int, POINTER(c_int32)]),
     "sim_board_can_rx": (c_int, [c_void_p, c_uint32, c_char_p, c_uint32]),

@@ -155,6 +155,8 @@ def _closed_loop_move(physics_dt_s: float) -> np.ndarray:
     model = load_robot_model("seed3dof")
     samples = []
     with robot_board(model, physics_dt_s=physics_dt_s) as board:
+        # Velocity Limit up to the profile's 50 000 counts/s (the default bounds it lower)
+        board.write(sync_write(44, 4, dict.fromkeys((1, 2, 3), 50_000)))
         board.write(sync_write(108, 4, dict.fromkeys((1, 2, 3), 200_000)))
         board.write(sync_write(112, 4, dict.fromkeys((1, 2, 3), 50_000)))
         board.write(sync_write(64, 1, dict.fromkeys((1, 2, 3), 1)))

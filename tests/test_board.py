@@ -26,6 +26,7 @@ from sim_device.board import Board
 # control-table addresses (firmware/core/control_table.def)
 OPERATING_MODE, TORQUE_ENABLE, HARDWARE_ERROR_STATUS = 11, 64, 70
 BUS_WATCHDOG, GOAL_PWM, GOAL_VELOCITY = 98, 100, 104
+VELOCITY_LIMIT = 44
 PROFILE_ACCELERATION, PROFILE_VELOCITY, GOAL_POSITION = 108, 112, 116
 MOVING, PRESENT_POSITION = 122, 132
 ERR_DATA_RANGE, ERR_ALERT = 4, 0x80
@@ -83,6 +84,8 @@ def test_position_goals_reached_on_three_axes(board):
 
 
 def test_bus_watchdog_stops_the_motor_and_refuses_goals(board):
+    # Velocity Limit up to the 40 000 counts/s goal (above the default)
+    assert write(board, 1, VELOCITY_LIMIT, struct.pack("<I", 40_000)).code == 0
     assert write(board, 1, OPERATING_MODE, bytes([1])).code == 0  # velocity mode
     assert write(board, 1, BUS_WATCHDOG, bytes([5])).code == 0  # 5 x 20 ms
     assert write(board, 1, TORQUE_ENABLE, b"\x01").code == 0

@@ -10,6 +10,7 @@ import pytest
 
 import host
 from host.cli import main
+from host.control_table import ITEMS
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = ("ping", "state", "goal", "goals", "set", "get", "demo")
@@ -198,7 +199,7 @@ def test_get_list_needs_no_port(offline):
     out = ok(offline["list"])
     assert "goal_position @116 [4 B RAM RW]" in out
     assert "current_i_gain @92 [2 B RAM RW]" in out
-    assert len(out.splitlines()) == 43
+    assert len(out.splitlines()) == len(ITEMS)  # one line an item
 
 
 def test_error_no_port_given(offline):

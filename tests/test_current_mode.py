@@ -37,6 +37,7 @@ SEED = get_drive("seed004")
 FACTORY_KI = 1047  # Current I Gain's factory value (control_table.def)
 ERR_RANGE, ERR_LIMIT = 4, 6
 HARDWARE_ERROR_STATUS, MOVING_STATUS = 70, 123
+VELOCITY_LIMIT = 44
 
 
 def _steps_per_tick(board) -> int:
@@ -125,6 +126,7 @@ def test_current_based_position_reaches_the_goal_with_the_current_clamped(goal_m
     bit 0) within 1.2 s, against the load too (the velocity loop's integrator)."""
     with Board(axes=1, motor=SEED) as board:
         board.set_load_torque(0, load_Nm)
+        put(board, VELOCITY_LIMIT, 300_000, 4)  # the step's trajectory unbounded by it
         put(board, OPERATING_MODE, MODE_CBP, 1)
         put(board, GOAL_CURRENT, goal_mA, 2)
         put(board, TORQUE_ENABLE, 1, 1)

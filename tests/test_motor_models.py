@@ -63,7 +63,9 @@ def test_seed004_values_in_si():
     assert enc.lines_per_rev == 512 and enc.counts_per_rev == 2048
     # The seed gives no friction and the 2342 CR datasheet values were not found: zero, and said so.
     assert (m.b_Nm_s_per_rad, m.tau_c_Nm) == (0.0, 0.0)
-    assert set(preset.missing) == {"b_Nm_s_per_rad", "tau_c_Nm"}
+    # nor its thermal lines: the thermal model is an estimate from the 1331 SR's, marked so
+    assert set(preset.missing) == {"b_Nm_s_per_rad", "tau_c_Nm", "thermal"}
+    assert m.thermal.estimated and not mm.get_drive("faulhaber-1331t012sr").motor.thermal.estimated
 
 
 def test_motor_rejects_unphysical_values():

@@ -37,7 +37,9 @@ def test_move_reaches_the_point(arm_emulator):
     out = json.loads(ok(hb("move", *map(str, target), "--json", port=arm_emulator.port)))
     assert out["final_error_m"] < FINAL_TOL_M
     assert 0.0 < out["peak_tracking_error_m"] < 0.25
-    assert out["samples"] == 101  # 2 s at 50 Hz, both ends
+    # 2 s at 50 Hz, both ends -- or longer, stretched to the joints' Velocity Limit
+    assert out["duration_s"] >= 2.0
+    assert out["samples"] == round(out["duration_s"] * 50) + 1
     reached = ARM.position(np.array(out["q_reached_rad"]))
     assert np.linalg.norm(reached - target) == pytest.approx(out["final_error_m"], abs=1e-9)
     assert ARM.position(np.array(out["q_goal_rad"])) == pytest.approx(target, abs=1e-9)
@@ -62,7 +64,8 @@ def test_path_writes_its_plot(arm_emulator, tmp_path):
     out = json.loads(ok(hb("path", str(points), "--out", str(png), "--lead-in", "1.5",
                            "--json", port=arm_emulator.port)))
     assert out["final_error_m"] < FINAL_TOL_M and out["plot"] == str(png)
-    assert out["samples"] == round(3.5 * 50) + 1
+    assert out["duration_s"] >= 3.5  # the points' times, stretched if a joint needs it
+    assert out["samples"] == round(out["duration_s"] * 50) + 1
     import matplotlib.image
 
     image = matplotlib.image.imread(png)

@@ -21,6 +21,10 @@
     __asm__ __volatile__("in %0, __SREG__\n\tcli" : "=r"(qdec_sreg_)::"memory")
 #define QDEC_ATOMIC_END() __asm__ __volatile__("out __SREG__, %0" ::"r"(qdec_sreg_) : "memory")
 
+/* The encoder ISR counts the bursts of undecodable transitions itself and stops the board
+ * (hal_avr.c: the interrupts may leave no tick to run); the tick does not (axis.c). */
+#define FW_PORT_EDGE_GUARD
+
 /* A tick stage stays out of line (compiler.h FW_OUTLINE): inlined into the tick it would share
  * one frame with everything else live there, and avr-gcc spills to the stack. */
 #define FW_OUTLINE __attribute__((noinline))

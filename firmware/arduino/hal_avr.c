@@ -15,6 +15,8 @@
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/wdt.h>
+#include <stddef.h>
 #include <util/atomic.h>
 
 fw_t hb_fw;
@@ -33,6 +35,16 @@ fw_t hb_fw;
 #define VIN_CHANNEL 3u   /* A3 */
 #define UART_RX_VECT USART0_RX_vect
 #define UART_UDRE_VECT USART0_UDRE_vect
+#define TEMP_CHANNEL0 4u /* A4..A6: the temperature sense of axes 1..3 */
+#define TEMP_CHANNELS 3u
+/* the bridges' EN/DIAG lines, PC0..PC2 (pins 37, 36, 35; low = fault) */
+#define DIAG_PIN PINC
+#define DIAG_PORT PORTC
+#define DIAG_DDR DDRC
+#define DIAG_BIT0 0u
+/* the PWM pins' direction bits (PH3..PH5: OC4A..C): the encoder guard makes them inputs */
+#define PWM_DDR DDRH
+#define PWM_DDR_BITS(K) _BV(PH3 + (K))
 /* 256 received bytes: 2.6 ms of back-to-back bytes at 1 Mbit/s, longer than the loop is busy
  * with one packet or tick, so a burst of packets waits here instead of being lost */
 #define RX_RING 256u
@@ -44,6 +56,15 @@ fw_t hb_fw;
 #define BOARD_AXIS_PINS(X) X(0, OCR1A, COM1A1, PORTD, PD7) X(1, OCR1B, COM1B1, PORTB, PB0)
 #define CS_CHANNELS 0u   /* no current sense wired: Present Current reads 0 */
 #define VIN_CHANNEL 4u   /* A4 */
+#define TEMP_CHANNEL0 0u
+#define TEMP_CHANNELS 0u /* no temperature sense wired: Present Temperature reads 0 */
+/* the bridges' EN/DIAG lines, PD4 and PD5 (pins 4, 5; low = fault) */
+#define DIAG_PIN PIND
+#define DIAG_PORT PORTD
+#define DIAG_DDR DDRD
+#define DIAG_BIT0 4u
+#define PWM_DDR DDRB
+#define PWM_DDR_BITS(K) _BV(PB1 + (K)) /* OC1A, OC1B */
 #define UART_RX_VECT USART_RX_vect
 #define UART_UDRE_VECT USART_UDRE_vect
 /* 1.28 ms at 1 Mbit/s: the longest packet the Uno takes (128 bytes, board_config.h) while a tick
@@ -85,18 +106,111 @@ fw_t hb_fw;
                          "out %[g2], r30\n\t"                                                      \
                          "push r31\n\t" ::HB_QDEC_GPIOR_OPERANDS)
 
+/* Restores what HB_QDEC_SAVE saved and returns -- into the UART receive ISR when a byte waits
+ * (RXC0): its vector ranks below the encoders', and with three axes moving the encoder ISRs left
+ * it so few gaps that the USART's two-byte FIFO overran (6 % of a 1 kHz poll's packets lost at
+ * 40 000 edges/s an axis, all of them at 60 000: docs/faults.md).  Interrupts are still off, so
+ * the jump is the receive interrupt taken at once; its RETI returns to the interrupted code.
+ * 4 cycles an edge when no byte waits. */
+#define HB_QDEC_POP_REGS                                                                           \
+    "pop r31\n\t"                                                                                  \
+    "in r30, %[g2]\n\t"                                                                            \
+    "in r24, %[g1]\n\t"                                                                            \
+    "out __SREG__, r24\n\t"                                                                        \
+    "in r24, %[g0]\n\t"
+#define HB_STR_(X) #X
+#define HB_STR(X) HB_STR_(X)
 #define HB_QDEC_RESTORE_RETI()                                                                     \
-    __asm__ __volatile__("pop r31\n\t"                                                             \
-                         "in r30, %[g2]\n\t"                                                       \
-                         "in r24, %[g1]\n\t"                                                       \
-                         "out __SREG__, r24\n\t"                                                   \
-                         "in r24, %[g0]\n\t"                                                       \
-                         "reti\n\t" ::HB_QDEC_GPIOR_OPERANDS)
+    __asm__ __volatile__("lds r24, %[ucsra]\n\t"                                                   \
+                         "sbrc r24, %[rxc]\n\t"                                                    \
+                         "rjmp 1f\n\t" HB_QDEC_POP_REGS                                            \
+                         "reti\n"                                                                  \
+                         "1:\n\t" HB_QDEC_POP_REGS                                                 \
+                         "%~jmp " HB_STR(UART_RX_VECT) "\n\t" ::HB_QDEC_GPIOR_OPERANDS,            \
+                         [ucsra] "i"(_SFR_MEM_ADDR(UCSR0A)), [rxc] "I"(RXC0))
+
+/* The encoder guard.  The INTn vectors outrank the control timer's, so edges faster than the ISRs
+ * take them (a bare seed 004 motor at 24 V makes ~270 000 edges/s; one axis is taken without a
+ * loss up to ~140 000, three moving together up to ~60 000 each, 35 000 while the host polls at 1
+ * kHz: docs/faults.md) leave the control tick no cycle at all: it never runs, the PWM holds, and
+ * as the decoder then misses edges its count may even run backwards -- a runaway.  The edges it
+ * cannot take show as double changes, so the error path (cold: no cycle on a decoded edge) counts
+ * them in hb_edge_burst, which the tick timer's ISR clears every period; HB_EDGE_BURST of them
+ * within one period (or while that ISR is starved) and the ISR cuts the board off itself: the PWM
+ * pins become inputs (the bridges' PWM inputs pulled low: braked), the encoder interrupts are
+ * masked (the CPU is free again), and hb_guard_tripped tells the loop, which stops every axis
+ * (ENCODER | CONTROL_LOST, hilbridge.ino).  hal_axis_restart (REBOOT) gives an axis its pins back. */
+#define HB_EDGE_BURST AXIS_ENCODER_BURST
+volatile uint8_t hb_edge_burst;
+volatile uint8_t hb_guard_tripped;
+#if defined(__AVR_ATmega2560__)
+#define ENC_MASK_REG EIMSK
+#define ENC_MASK_KEEP 0u /* every INTn off */
+#else
+#define ENC_MASK_REG PCICR
+#define ENC_MASK_KEEP (0xFF & ~_BV(PCIE1))
+#endif
+#define PWM_DDR_ALL (PWM_DDR_BITS(0) | PWM_DDR_BITS(1) | (BOARD_AXES > 2 ? PWM_DDR_BITS(2) : 0))
+/* the compare-output bits of every axis' PWM in PWM_TCCRA: one set, that bridge is driven */
+#define PWM_COM_BIT(K, OCR, COM, PORT, BIT) _BV(COM) |
+#define PWM_COM_ALL (BOARD_AXIS_PINS(PWM_COM_BIT) 0u)
+
+#ifndef HB_EDGE_GUARD_OFF
+#define HB_EDGE_GUARD_ASM                                                                          \
+    "lds r24, %[burst]\n\t"                                                                        \
+    "inc r24\n\t"                                                                                  \
+    "sts %[burst], r24\n\t"                                                                        \
+    "cpi r24, %[nburst]\n\t"                                                                       \
+    "brlo 1f\n\t" /* the guard trips: PWM pins to inputs, encoder interrupts off, loop told */    \
+    "lds r24, %[pwm_ddr]\n\t"                                                                      \
+    "andi r24, %[pwm_keep]\n\t"                                                                    \
+    "sts %[pwm_ddr], r24\n\t"                                                                      \
+    "lds r24, %[enc_mask]\n\t"                                                                     \
+    "andi r24, %[enc_keep]\n\t"                                                                    \
+    "sts %[enc_mask], r24\n\t"                                                                     \
+    "lds r24, %[tripped]\n\t"                                                                      \
+    "ori r24, %[trip_enc]\n\t"                                                                     \
+    "sts %[tripped], r24\n"
+#else
+/* a build without the guard (tests/test_avr_safety.py: the watchdog as the only line) */
+#define HB_EDGE_GUARD_ASM
+#endif
+
+/* The error path of HB_QDEC_STEP, out of line (the step's branches reach no further, and it is
+ * cold): the decoder at Z gets its error flag and error_count + 1 (saturating at 65535), and the
+ * guard counts the transition and trips at HB_EDGE_BURST.  r24 and SREG only, which the ISR
+ * saved (and Z, which it saved too). */
+__attribute__((naked, used, noinline)) void hb_edge_error(void)
+{
+    __asm__ __volatile__(
+        "ldi r24, 1\n\t"
+        "std Z + %[err], r24\n\t"
+        "ldd r24, Z + %[ec]\n\t"
+        "cpi r24, 0xFF\n\t"
+        "brne 2f\n\t"
+        "ldd r24, Z + %[ec] + 1\n\t"
+        "cpi r24, 0xFF\n\t"
+        "breq 3f\n\t" /* 65535: saturated */
+        "inc r24\n\t"
+        "std Z + %[ec] + 1, r24\n\t"
+        "ldi r24, 0xFF\n"
+        "2:\n\t"
+        "inc r24\n\t"
+        "std Z + %[ec], r24\n"
+        "3:\n\t" HB_EDGE_GUARD_ASM
+        "1:\n\t"
+        "ret\n\t" ::[err] "I"(offsetof(qdec_t, error)),
+        [ec] "I"(offsetof(qdec_t, error_count)), [burst] "i"(&hb_edge_burst),
+        [nburst] "M"(HB_EDGE_BURST), [tripped] "i"(&hb_guard_tripped), [trip_enc] "M"(HB_TRIP_ENCODER),
+        [pwm_ddr] "i"(_SFR_MEM_ADDR(PWM_DDR)), [pwm_keep] "M"(0xFF & ~PWM_DDR_ALL),
+        [enc_mask] "i"(_SFR_MEM_ADDR(ENC_MASK_REG)), [enc_keep] "M"(ENC_MASK_KEEP));
+}
 
 /* qdec_edge(&Q, (PIN >> shift) & 3), SHIFT the instructions that shift r24.  The state byte is
  * stored before the step is looked at: the decoder resynchronises on the new levels whatever the
  * step (quadrature.h).  A double change sets the error flag and counts in error_count
- * (saturating), never in the count; the unsynced rows map it to a step of 0. */
+ * (saturating), never in the count; the unsynced rows map it to a step of 0; and it counts
+ * towards the encoder guard's burst (above). */
 #define HB_QDEC_STEP(PIN, SHIFT, Q)                                                                \
     __asm__ __volatile__(                                                                          \
         "in r24, %[pin]\n\t" SHIFT                                                                 \
@@ -149,19 +263,14 @@ fw_t hb_fw;
         "inc r24\n\t"                                                                              \
         "sts %[c]+3, r24\n\t"                                                                      \
         "rjmp 9f\n"                                                                                \
-        /* undecodable: error flag, error_count + 1 unless at 65535 */                             \
+        /* undecodable: hb_edge_error (Z: the decoder) */                                          \
         "5:\n\t"                                                                                   \
-        "ldi r24, 1\n\t"                                                                           \
-        "sts %[err], r24\n\t"                                                                      \
-        "lds r30, %[ec]\n\t"                                                                       \
-        "lds r31, %[ec]+1\n\t"                                                                     \
-        "adiw r30, 1\n\t"                                                                          \
-        "breq 9f\n\t"                                                                              \
-        "sts %[ec], r30\n\t"                                                                       \
-        "sts %[ec]+1, r31\n"                                                                       \
+        "ldi r30, lo8(%[q])\n\t"                                                                   \
+        "ldi r31, hi8(%[q])\n\t"                                                                   \
+        "%~call hb_edge_error\n"                                                                   \
         "9:\n\t" ::[pin] "I"(_SFR_IO_ADDR(PIN)),                                                   \
-        [idx] "i"(&(Q).idx), [tab] "i"(qdec_table), [c] "i"(&(Q).count), [err] "i"(&(Q).error),   \
-        [ec] "i"(&(Q).error_count), [bad] "M"(QDEC_BAD))
+        [idx] "i"(&(Q).idx), [tab] "i"(qdec_table), [c] "i"(&(Q).count),    \
+        [q] "i"(&(Q)), [bad] "M"(QDEC_BAD))
 
 #if defined(__AVR_ATmega2560__)
 #define HB_QDEC_ISR(VECT, PIN, SHIFT, Q)                                                           \
@@ -203,8 +312,23 @@ ISR(TIMER5_COMPA_vect)
 ISR(TIMER2_COMPA_vect)
 #endif
 {
-    if (tick_pending != 0xFFu)
-        tick_pending++;
+    uint8_t n = tick_pending;
+    if (n != 0xFFu)
+        tick_pending = ++n;
+    hb_edge_burst = 0; /* the encoder guard's window: one period */
+    /* The late guard: the loop has not run a tick for HB_LATE_PERIODS periods and a bridge is
+     * driven -- whatever holds the loop (a flood on the link, interrupts, a hang), the PWM it
+     * wrote last is not held longer: the PWM pins become inputs (braked) and the loop, when it
+     * runs again, stops every axis (CONTROL_LOST).  The encoders keep counting. */
+    if (n > HB_LATE_PERIODS && (PWM_TCCRA & PWM_COM_ALL) != 0u) {
+        PWM_DDR &= (uint8_t)~PWM_DDR_ALL;
+        hb_guard_tripped |= HB_TRIP_LATE;
+    }
+}
+
+bool hal_avr_tick_due(void)
+{
+    return tick_pending != 0u;
 }
 
 uint8_t hal_avr_ticks_take(void)
@@ -271,8 +395,14 @@ int16_t hal_avr_rx_take(void)
 void hal_uart_write(const uint8_t *data, uint16_t len)
 {
     for (uint16_t k = 0; k < len; k++) {
+        uint8_t tail = tx_tail;
         while ((uint8_t)(tx_head - tx_tail) == TX_RING) {
-            /* the ring drains by interrupt; a long status packet waits here (loop context) */
+            /* the ring drains by interrupt; a long status packet waits here (loop context), the
+             * watchdog fed while bytes go out (a byte is 1 ms at 9600 bit/s), not if they stop */
+            if (tx_tail != tail) {
+                tail = tx_tail;
+                wdt_reset();
+            }
         }
         tx_buf[tx_head % TX_RING] = data[k];
         tx_head++;
@@ -287,7 +417,12 @@ void hal_uart_set_baud(uint32_t baud)
     if (baud == 0)
         return;
     /* the status packet of the Baud Rate write goes out at the old rate first */
+    uint8_t tail = tx_tail;
     while (tx_tail != tx_head || (tx_used && !(UCSR0A & _BV(TXC0)))) {
+        if (tx_tail != tail) { /* (as hal_uart_write) */
+            tail = tx_tail;
+            wdt_reset();
+        }
     }
     /* U2X: bit time = 8 (UBRR + 1) clocks; 1 and 2 Mbit/s are exact at 16 MHz, 57600 is -0.8 %.
      * Rates above 2 Mbit/s are beyond this UART: they run at 2 Mbit/s. */
@@ -363,6 +498,13 @@ static const uint8_t cs_dir_bit[BOARD_AXES] = {BOARD_AXIS_PINS(CS_DIR_BIT)};
 #endif
 /* the step of the round under way; the rounds completed (hal_current_rounds) */
 static volatile uint8_t adc_step, sense_rounds;
+#if TEMP_CHANNELS > 0
+/* After the currents (so they are sampled when they were), one temperature sense a round, the
+ * axes in turn: each read every 3 ms, the conversion ending 46 us into the next period (the
+ * temperature of a winding moves in seconds). */
+static volatile uint16_t temp_adc[TEMP_CHANNELS];
+static uint8_t temp_axis;
+#endif
 
 static void adc_start(uint8_t channel)
 {
@@ -383,12 +525,24 @@ ISR(TIMER2_COMPB_vect)
 ISR(ADC_vect)
 {
     uint8_t k = adc_step;
-    sense_adc[k] = ADC; /* 0..1023 = 0..5 V */
-    adc_step = ++k;
-    if (k < SENSE_STEPS)
-        adc_start((uint8_t)(k - 1u)); /* axis k - 1's current */
-    else
+    uint16_t v = ADC; /* 0..1023 = 0..5 V */
+    adc_step = (uint8_t)(k + 1u);
+    if (k < SENSE_STEPS) {
+        sense_adc[k] = v;
+        if (k + 1u < SENSE_STEPS) {
+            adc_start(k); /* axis k's current */
+            return;
+        }
         sense_rounds++;
+#if TEMP_CHANNELS > 0
+        adc_start((uint8_t)(TEMP_CHANNEL0 + temp_axis));
+#endif
+        return;
+    }
+#if TEMP_CHANNELS > 0
+    temp_adc[temp_axis] = v;
+    temp_axis = (uint8_t)(temp_axis + 1u == TEMP_CHANNELS ? 0u : temp_axis + 1u);
+#endif
 }
 
 uint8_t hal_current_rounds(void)
@@ -447,6 +601,28 @@ uint16_t hal_input_voltage_read_dV(void)
     return adc_scale_q10(adc_take(&sense_adc[0]), 50u * HB_VIN_DIVIDER);
 }
 
+int16_t hal_temperature_read_C(uint8_t axis)
+{
+#if TEMP_CHANNELS > 0
+    if (axis >= TEMP_CHANNELS)
+        return 0;
+    /* degrees C = mV / HB_TEMP_MV_PER_C = (adc + 1/2) * 5000 / 1024 / 10 */
+    return (int16_t)adc_scale_q10(adc_take(&temp_adc[axis]), 5000u / HB_TEMP_MV_PER_C);
+#else
+    (void)axis;
+    return 0; /* no temperature sense wired */
+#endif
+}
+
+/* ---- the bridges' fault lines ---------------------------------------------------------------- */
+
+uint8_t hal_bridge_fault(uint8_t axis)
+{
+    if (axis >= HB_AXES)
+        return 0;
+    return (DIAG_PIN & _BV(DIAG_BIT0 + axis)) ? 0u : 1u; /* open drain, pulled up: low = fault */
+}
+
 /* ---- EEPROM ---------------------------------------------------------------------------------- */
 
 void hal_eeprom_read(uint16_t addr, uint8_t *data, uint16_t len)
@@ -462,8 +638,10 @@ void hal_eeprom_write(uint16_t addr, const uint8_t *data, uint16_t len)
     /* update: only changed bytes are written (3.4 ms each, and the cells' endurance) */
     for (uint16_t k = 0; k < len; k++) {
         uint32_t a = (uint32_t)addr + k;
-        if (a < HAL_EEPROM_SIZE)
+        if (a < HAL_EEPROM_SIZE) {
+            wdt_reset(); /* each changed byte blocks the loop 3.4 ms */
             eeprom_update_byte((uint8_t *)(uint16_t)a, data[k]);
+        }
     }
 }
 
@@ -499,6 +677,11 @@ void hal_avr_init(void)
     PORTC |= 0x0Fu;
 #endif
     PWM_TOP_REG = PWM_TOP;
+    /* the bridges' fault lines: inputs with pull-ups (open drain on the bridge) */
+    for (uint8_t k = 0; k < HB_AXES; k++) {
+        DIAG_DDR &= (uint8_t)~_BV(DIAG_BIT0 + k);
+        DIAG_PORT |= (uint8_t)_BV(DIAG_BIT0 + k);
+    }
     /* UART 8N1, receive interrupt; the rate is set by fw_init through hal_uart_set_baud */
     UCSR0A = _BV(U2X0);
     UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
@@ -507,6 +690,49 @@ void hal_avr_init(void)
     ADCSRA = _BV(ADEN) | _BV(ADIE) | ADC_PRESCALER;
     adc_step = 0; /* a first round at once: the supply's reading for fw_init */
     adc_start(VIN_CHANNEL);
+}
+
+/* ---- the watchdog, the reset cause, an axis back in service -------------------------------- */
+
+/* MCUSR as the last reset left it, taken before anything runs (avr-libc's recipe, .init3: the
+ * watchdog stays on after its reset, at 16 ms, and would reset the board again during start-up);
+ * .noinit: the C runtime clears .bss after .init3. */
+static uint8_t hb_mcusr __attribute__((section(".noinit")));
+void hb_reset_flags(void) __attribute__((naked, used, section(".init3")));
+void hb_reset_flags(void)
+{
+    hb_mcusr = MCUSR;
+    MCUSR = 0;
+    wdt_disable();
+}
+
+uint8_t hal_reset_cause(void)
+{
+    if (hb_mcusr & _BV(WDRF))
+        return HAL_RESET_WATCHDOG;
+    if ((hb_mcusr & _BV(BORF)) && !(hb_mcusr & _BV(PORF)))
+        return HAL_RESET_BROWN_OUT;
+    return HAL_RESET_POWER_ON;
+}
+
+static bool hb_started; /* hal_avr_start ran: the encoder interrupts are configured */
+
+void hal_axis_restart(uint8_t axis)
+{
+    if (!hb_started || axis >= HB_AXES)
+        return; /* (power-up: hal_avr_start arms every axis) */
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+#if defined(__AVR_ATmega2560__)
+        uint8_t ints = (uint8_t)(3u << (2u * axis)); /* INT2k (B), INT2k+1 (A) */
+        EIFR = ints;
+        EIMSK |= ints;
+#else
+        PCIFR = _BV(PCIF1); /* one vector for both axes */
+        PCICR |= _BV(PCIE1);
+#endif
+        PWM_DDR |= PWM_DDR_BITS(axis);
+    }
 }
 
 void hal_avr_start(void)
@@ -531,4 +757,9 @@ void hal_avr_start(void)
     OCR2B = SENSE_START_COUNT;
     TIMSK2 = _BV(OCIE2A) | _BV(OCIE2B);
 #endif
+    hb_started = true;
+    /* The last line: a tick that stops (hb_control_tick feeds it; the loop's long waits too,
+     * while they progress) resets the board within 32 ms; it comes back with torque off and
+     * CONTROL_LOST set (fw_init). */
+    wdt_enable(WDTO_30MS);
 }

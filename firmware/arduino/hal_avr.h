@@ -12,6 +12,8 @@
  *   H-bridge DIR axis 1 / 2 / 3          22 / 23 / 24                  7 / 8
  *   current sense axis 1 / 2 / 3         A0 / A1 / A2                 -  (reads 0 mA)
  *   supply voltage (divider)             A3                           A4
+ *   temperature sense axis 1 / 2 / 3     A4 / A5 / A6                 -  (reads 0 degrees C)
+ *   H-bridge EN/DIAG axis 1 / 2 / 3      37 / 36 / 35 (PC0..PC2)      4 / 5 (PD4, PD5)
  *   Dynamixel link                       USART0 (USB serial, pins 0/1)
  * PWM: fast PWM, TOP = 799, no prescaler: 16 MHz / 800 = 20 kHz, 800 steps.  Control tick: Timer5
  * (Mega) / Timer2 (Uno) compare match A, 1 kHz.  Timer0 stays Arduino's millis().
@@ -57,6 +59,21 @@ extern "C" { /* the sketch is C++; the firmware and this HAL are C */
 #ifndef HB_VIN_DIVIDER
 #define HB_VIN_DIVIDER 11u
 #endif
+/* The temperature sense of each motor (Mega: A4..A6), mV per degree C from 0 degrees C (an LM35
+ * on the motor's can: 10). */
+#ifndef HB_TEMP_MV_PER_C
+#define HB_TEMP_MV_PER_C 10u
+#endif
+/* A control tick this many periods late with a bridge driven is a lost control: the tick
+ * timer's ISR brakes every bridge and the loop stops every axis (CONTROL_LOST; hal_avr.c).  The
+ * loop takes packets only while no tick is due, so it is late by one packet's execution and a
+ * tick of new coefficients at most (~7 ms, docs/faults.md); the watchdog (32 ms) comes after. */
+#define HB_LATE_PERIODS 20u
+
+/* What the board's guards cut off (hal_avr.c), set by their ISRs; the loop takes it. */
+#define HB_TRIP_ENCODER 1u /* edges beyond what the ISRs count: PWM braked, encoders masked */
+#define HB_TRIP_LATE 2u    /* no tick for HB_LATE_PERIODS: PWM braked */
+extern volatile uint8_t hb_guard_tripped;
 
 extern fw_t hb_fw;
 
@@ -67,6 +84,8 @@ void hal_avr_start(void);
 /* Control-tick periods elapsed since the last call (0: no tick due).  More than 1 means the loop
  * overran a period; the tick then covers all of them (dt = n periods), so firmware time stays true. */
 uint8_t hal_avr_ticks_take(void);
+/* A tick period has elapsed that hal_avr_ticks_take has not taken yet. */
+bool hal_avr_tick_due(void);
 /* The next received byte of the Dynamixel link, or -1 if none. */
 int16_t hal_avr_rx_take(void);
 

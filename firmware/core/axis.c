@@ -32,11 +32,14 @@ static int16_t pid_pwm(int32_t u)
     return (int16_t)q_round(u, PID_Q);
 }
 
+/* The trajectory's velocity bound (axis.h): Profile Velocity within Velocity Limit, and Velocity
+ * Limit itself for Profile Velocity 0 -- a goal step becomes a move at Velocity Limit.  Velocity
+ * Limit 0 bounds nothing (a step stays a step). */
 static uint32_t axis_profile_vmax(const axis_config_t *c)
 {
-    /* Profile Velocity is bounded by Velocity Limit; 0 keeps its "no profile" meaning */
     uint32_t limit = c->vel_limit_cps > 0 ? (uint32_t)c->vel_limit_cps : 0u;
-    return (c->profile_vel_cps > limit && limit > 0u) ? limit : c->profile_vel_cps;
+    uint32_t v = c->profile_vel_cps;
+    return limit > 0u && (v == 0u || v > limit) ? limit : v;
 }
 
 #ifndef FW_NO_CURRENT_SENSE
@@ -165,6 +168,8 @@ void axis_configure(axis_t *ax, const axis_config_t *cfg)
 {
     ax->cfg = *cfg;
     ax->cfg.pwm_limit = (int16_t)clamp_i32(cfg->pwm_limit, 0, HAL_PWM_MAX);
+    /* a lost control stops the axis whatever Shutdown says (axis.h) */
+    ax->cfg.shutdown_mask = (uint8_t)(cfg->shutdown_mask | AXIS_HW_ERR_CONTROL_LOST);
 #ifndef FW_NO_CURRENT_SENSE
     ax->cfg.current_limit_mA = (int16_t)clamp_i32(cfg->current_limit_mA, 0, INT16_MAX);
     int16_t lim = ax->cfg.current_limit_mA; /* the goal within a lowered limit */
@@ -264,6 +269,31 @@ void axis_clear_errors(axis_t *ax)
     ax->qdec.error = 0u;
     ax->overload_us = 0u;
 }
+
+void axis_fault(axis_t *ax, uint8_t bits)
+{
+    ax->hw_error |= bits;
+    if ((ax->hw_error & ax->cfg.shutdown_mask) != 0u) {
+        ax->torque_on = false;
+        ax->fast = false;
+        ax->present_pwm = 0;
+    }
+}
+
+#ifndef FW_PORT_EDGE_GUARD
+/* Encoder errors in a burst: more undecodable transitions in one tick than noise makes, i.e.
+ * edges come faster than they are taken (or the signal is garbage): the count no longer follows
+ * the shaft, and a loop closed on it may run away.  (The AVR's encoder ISR does this itself,
+ * firmware/arduino/hal_avr.c, where the interrupts may leave no tick to run.) */
+static void axis_check_error_burst(axis_t *ax)
+{
+    uint16_t n = ax->qdec.error_count;
+    uint16_t burst = (uint16_t)(n - ax->errors_seen);
+    ax->errors_seen = n;
+    if (burst >= AXIS_ENCODER_BURST)
+        axis_fault(ax, AXIS_HW_ERR_ENCODER | AXIS_HW_ERR_CONTROL_LOST);
+}
+#endif
 
 void axis_encoder_edge(axis_t *ax, uint8_t ab)
 {
@@ -398,6 +428,9 @@ int16_t axis_tick_c(axis_t *ax, float dt_s)
     ax->present_position = pos;
     if (ax->qdec.error)
         ax->hw_error |= AXIS_HW_ERR_ENCODER;
+#ifndef FW_PORT_EDGE_GUARD
+    axis_check_error_burst(ax);
+#endif
     vel_est_step(&ax->vel, pos, dt_s);
 
     int16_t pwm = 0;

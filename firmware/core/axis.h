@@ -25,7 +25,11 @@ typedef enum {
 } axis_mode_t;
 
 /* Hardware Error Status (70) bits, as on the Dynamixel X series: AXIS_HW_ERR_INPUT_VOLTAGE,
- * _OVERHEATING, _ENCODER, _ELECTRICAL_SHOCK, _OVERLOAD (enums.def). */
+ * _OVERHEATING, _ENCODER, _ELECTRICAL_SHOCK, _OVERLOAD, and hilbridge's _CONTROL_LOST (0x40:
+ * the firmware could not keep control -- encoder errors in a burst, a starved or late control
+ * tick, a watchdog reset; enums.def, docs/faults.md).  CONTROL_LOST is in every axis' effective
+ * Shutdown mask (axis_configure adds it): such an axis has its torque switched off, whatever the
+ * Shutdown item says, until REBOOT or a CiA 402 fault reset. */
 enum {
 #define AXIS_HW_ERR(name, bit) AXIS_HW_ERR_##name = (bit),
 #include "enums.def"
@@ -42,6 +46,10 @@ enum {
  * AXIS_OVERLOAD_TIME_US of accumulated tick time. */
 #define AXIS_STALL_CPS 2048
 #define AXIS_OVERLOAD_TIME_US 1000000u
+/* Undecodable encoder transitions in one control tick that are taken as a burst (edges faster
+ * than the decoder takes them, or a garbage signal), not noise: the axis stops (axis_fault,
+ * ENCODER | CONTROL_LOST).  A single glitch (two transitions) only sets the ENCODER bit. */
+#define AXIS_ENCODER_BURST 4u
 /* The position PID works on counts relative to an origin near the shaft so its Q8 inputs stay
  * inside int32 in multi-turn use; the origin moves when the shaft is this far from it. */
 #define AXIS_PID_REBASE_COUNTS 65536
@@ -134,6 +142,9 @@ typedef struct axis {
     bool sensed_fresh; /* ... and it is a new sample: else the current loop holds its output */
     bool cbp_preload; /* mode 5 restarted: its velocity loop continues at the next sensed current */
 #endif
+#ifndef FW_PORT_EDGE_GUARD
+    uint16_t errors_seen; /* qdec.error_count at the last tick (the burst check, axis.c) */
+#endif
 } axis_t;
 
 /* The modes that run the position loop and the profile: Position, Extended Position and
@@ -181,7 +192,11 @@ void axis_set_mode(axis_t *ax, axis_mode_t mode);
  * goal_position becomes the present position; off: PWM 0.  Refused while a Hardware Error bit
  * in cfg.shutdown_mask is set (until axis_init). */
 void axis_set_torque(axis_t *ax, bool on);
-/* Goals are ignored while stopped.  Position mode clamps the goal to [pos_min, pos_max]. */
+/* Goals are ignored while stopped.  Position mode clamps the goal to [pos_min, pos_max].  In
+ * the position modes every trajectory stays within Velocity Limit (the X series' "upper maximum
+ * on the speed of generated trajectories"): Profile Velocity above it, or 0 (no profile), plans
+ * at Velocity Limit, so a goal step becomes a move at Velocity Limit (at Profile Acceleration,
+ * rectangular if 0); Velocity Limit 0 bounds nothing. */
 void axis_set_goal_position(axis_t *ax, int32_t counts);
 void axis_set_goal_velocity(axis_t *ax, int32_t cps);
 void axis_set_goal_pwm(axis_t *ax, int16_t pwm);
@@ -199,6 +214,10 @@ void axis_release_stop(axis_t *ax);
 /* Fault reset (CiA 402): forget the Hardware Error bits and the encoder's error latch, keeping the
  * position; a cause still present sets its bit again at the next tick.  Torque stays off. */
 void axis_clear_errors(axis_t *ax);
+/* A fault detected outside the tick (fw_fault: the board's guards, the supervision): the bits
+ * into Hardware Error Status; one in the Shutdown mask switches torque off and the PWM to 0 at
+ * once (the next tick writes it). */
+void axis_fault(axis_t *ax, uint8_t bits);
 /* Encoder ISR: new A/B levels (bit 1 = A, bit 0 = B). */
 void axis_encoder_edge(axis_t *ax, uint8_t ab);
 /* Control tick: returns the PWM duty to write to the H-bridge.  axis_tick_c is the C form;

@@ -28,8 +28,14 @@ static bool fault_condition(const axis_t *ax)
     return (ax->hw_error & ax->cfg.shutdown_mask) != 0u;
 }
 
-static uint16_t emcy_code_of(uint8_t err)
+/* The EMCY code of the bits that stopped the axis, the first of this order; a lost control
+ * (CONTROL_LOST, in every Shutdown mask) names its cause when another bit gives one (the
+ * encoder's burst: 0x7305), else itself. */
+static uint16_t emcy_code_of(const axis_t *ax)
 {
+    uint8_t err = ax->hw_error & ax->cfg.shutdown_mask;
+    if (err & AXIS_HW_ERR_CONTROL_LOST)
+        err = ax->hw_error;
     if (err & AXIS_HW_ERR_OVERLOAD)
         return CIA402_EMCY_OVERLOAD;
     if (err & AXIS_HW_ERR_ELECTRICAL_SHOCK)
@@ -38,7 +44,9 @@ static uint16_t emcy_code_of(uint8_t err)
         return CIA402_EMCY_INPUT_VOLTAGE;
     if (err & AXIS_HW_ERR_OVERHEATING)
         return CIA402_EMCY_OVERHEATING;
-    return CIA402_EMCY_ENCODER;
+    if (err & AXIS_HW_ERR_ENCODER)
+        return CIA402_EMCY_ENCODER;
+    return CIA402_EMCY_CONTROL_LOST;
 }
 
 static bool torque_state(uint8_t s)
@@ -217,8 +225,10 @@ void cia402_axis_config(const cia402_t *d, const ct_t *ct, axis_config_t *cfg)
 {
     ct_axis_config(ct, cfg);
     if (d->op_mode == CIA402_MODE_CYCLIC_SYNC_POSITION) {
+        /* the host's targets are the trajectory: no profile, and no bound on it (axis.h) */
         cfg->profile_vel_cps = 0u;
         cfg->profile_acc_cps2 = 0u;
+        cfg->vel_limit_cps = 0;
     }
 }
 
@@ -321,7 +331,7 @@ void cia402_tick(cia402_t *d, axis_t *ax, const ct_t *ct)
     if (fault_condition(ax)) { /* 13 */
         end_stop(d, ax, ct);
         axis_set_torque(ax, false);
-        d->error_code = emcy_code_of(ax->hw_error & ax->cfg.shutdown_mask);
+        d->error_code = emcy_code_of(ax);
         cia402_emcy(d, d->error_code);
         d->state = CIA402_FAULT_REACTION_ACTIVE;
         return;
@@ -406,7 +416,7 @@ uint8_t cia402_error_register(const axis_t *ax)
         r |= CO_ERR_REG_VOLTAGE;
     if (e & AXIS_HW_ERR_OVERHEATING)
         r |= CO_ERR_REG_TEMPERATURE;
-    if (e & AXIS_HW_ERR_ENCODER)
+    if (e & (AXIS_HW_ERR_ENCODER | AXIS_HW_ERR_CONTROL_LOST))
         r |= CO_ERR_REG_MANUFACTURER;
     return r;
 }

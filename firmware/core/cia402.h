@@ -109,6 +109,7 @@ enum {
 #define CIA402_EMCY_INPUT_VOLTAGE 0x3200u     /* DC link voltage */
 #define CIA402_EMCY_OVERHEATING 0x4310u       /* drive temperature */
 #define CIA402_EMCY_ENCODER 0x7305u           /* incremental sensor 1 */
+#define CIA402_EMCY_CONTROL_LOST 0x6100u      /* internal software: the control tick was lost */
 #define CIA402_EMCY_HEARTBEAT 0x8130u         /* life guard error or heartbeat error */
 
 /* 0x6007 abort connection option code */
@@ -169,7 +170,7 @@ int8_t cia402_mode_display(const cia402_t *d, const axis_t *ax);
 uint8_t cia402_error_register(const axis_t *ax);
 
 /* The axis settings the control table gives (ct_axis_config), adjusted for the mode: cyclic
- * synchronous position has no profile (the host interpolates). */
+ * synchronous position has no profile and no trajectory bound (the host interpolates). */
 void cia402_axis_config(const cia402_t *d, const ct_t *ct, axis_config_t *cfg);
 
 #endif

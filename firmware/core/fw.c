@@ -34,6 +34,12 @@ static void mirror_goals(fw_t *fw, uint8_t k)
 #endif
 }
 
+/* Axis k's temperature sense as the one byte of Present Temperature (below 0 degrees C: 0). */
+static uint8_t present_temperature(uint8_t k)
+{
+    return (uint8_t)clamp_i32(hal_temperature_read_C(k), 0, 255);
+}
+
 /* Present values and axis state of the last tick (or applied write) into t, axis k's table or a
  * copy of it; the sensed current and supply voltage as the HAL has them now (its last
  * conversions). */
@@ -58,6 +64,7 @@ static void put_present(const fw_t *fw, uint8_t k, ct_t *t)
            (uint32_t)axis_trajectory_position(ax));
     ct_put(t, CT_ADDR_PRESENT_INPUT_VOLTAGE, CT_LEN_PRESENT_INPUT_VOLTAGE,
            hal_input_voltage_read_dV());
+    t->image[CT_ADDR_PRESENT_TEMPERATURE] = present_temperature(k);
 }
 
 /* Axis k's table after an applied write: its present values now; and whether its tick needs
@@ -124,12 +131,13 @@ static void start_axis(fw_t *fw, uint8_t k)
 }
 
 /* Power-up / REBOOT of axis k: EEPROM area from the EEPROM (factory values if the slot is blank
- * or invalid), RAM area at its defaults. */
+ * or invalid), RAM area at its defaults, and what the board's guards cut off back in service. */
 static void boot_axis(fw_t *fw, uint8_t k)
 {
     ct_factory_defaults(&fw->table[k], k);
     ct_eeprom_load(&fw->table[k], k);
     start_axis(fw, k);
+    hal_axis_restart(k);
 }
 
 /* Make code the link's baud rate: every axis' Baud Rate item (and EEPROM) and the UART. */
@@ -247,6 +255,46 @@ void fw_init(fw_t *fw, uint8_t n_axes)
     for (uint8_t k = 0; k < fw->n_axes; k++)
         co_init(&fw->can[k], (uint8_t)(k + 1u), &fw->axis[k], &fw->table[k], &fw_hooks, fw);
 #endif
+    /* a board that restarted on its own says so until REBOOT: its axes' counts start from 0 */
+    uint8_t all = (uint8_t)((1u << fw->n_axes) - 1u);
+    uint8_t cause = hal_reset_cause();
+    if (cause == HAL_RESET_WATCHDOG)
+        fw_fault(fw, all, AXIS_HW_ERR_CONTROL_LOST);
+    else if (cause == HAL_RESET_BROWN_OUT)
+        fw_fault(fw, all, AXIS_HW_ERR_INPUT_VOLTAGE);
+}
+
+void fw_fault(fw_t *fw, uint8_t axes, uint8_t bits)
+{
+    freshen(fw);
+    axis_t *ax = fw->axis;
+    for (uint8_t k = 0; k < fw->n_axes; k++, ax++) {
+        if (!(axes & (1u << k)))
+            continue;
+        axis_fault(ax, bits);
+        if (!ax->torque_on)
+            hal_pwm_write(k, 0);
+        refresh(fw, k);
+    }
+}
+
+void fw_supervise(fw_t *fw)
+{
+    uint16_t dV = hal_input_voltage_read_dV();
+    for (uint8_t k = 0; k < fw->n_axes; k++) {
+        const ct_t *t = &fw->table[k];
+        uint8_t bits = 0u;
+        if (dV < ct_get(t, CT_ADDR_MIN_VOLTAGE_LIMIT, CT_LEN_MIN_VOLTAGE_LIMIT) ||
+            dV > ct_get(t, CT_ADDR_MAX_VOLTAGE_LIMIT, CT_LEN_MAX_VOLTAGE_LIMIT))
+            bits |= AXIS_HW_ERR_INPUT_VOLTAGE;
+        if (hal_temperature_read_C(k) > (int16_t)t->image[CT_ADDR_TEMPERATURE_LIMIT])
+            bits |= AXIS_HW_ERR_OVERHEATING;
+        if (hal_bridge_fault(k))
+            bits |= AXIS_HW_ERR_ELECTRICAL_SHOCK;
+        /* (bits already set need no fault again: that would refresh the table for nothing) */
+        if ((bits & (uint8_t)~fw->axis[k].hw_error) != 0u)
+            fw_fault(fw, (uint8_t)(1u << k), bits);
+    }
 }
 
 void fw_encoder_edge(fw_t *fw, uint8_t axis, uint8_t ab)

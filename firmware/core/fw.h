@@ -70,6 +70,19 @@ void fw_can_rx(fw_t *fw, uint16_t cob_id, const uint8_t *data, uint8_t len);
  * CANopen nodes' heartbeats and TPDOs; dt_s is the tick period. */
 void fw_control_tick(fw_t *fw, float dt_s);
 
+/* A fault a board's own guards detected (the AVR's encoder-interrupt guard, a late tick, the
+ * watchdog): the Hardware Error bits into every axis of the mask (bit k: axis k); an axis whose
+ * bits are in its Shutdown mask (CONTROL_LOST always is, axis.h) has torque switched off and its
+ * bridge at PWM 0 at once.  On CAN its drive goes to FAULT with an EMCY (cia402.h). */
+void fw_fault(fw_t *fw, uint8_t axes, uint8_t bits);
+
+/* The slow checks, out of the control tick: the board calls it every FW_SUPERVISE_MS of its
+ * time.  Present Input Voltage outside [Min, Max Voltage Limit] (34, 32) sets INPUT_VOLTAGE,
+ * Present Temperature above Temperature Limit (31) OVERHEATING, a bridge's fault line
+ * (hal_bridge_fault) ELECTRICAL_SHOCK, on the axes concerned (as fw_fault). */
+#define FW_SUPERVISE_MS 16u
+void fw_supervise(fw_t *fw);
+
 /* Read-only view for the board and its tests: an item of axis' control table as an unsigned
  * little-endian value of `size` bytes (sign-extend at the caller for signed items). */
 uint32_t fw_table_read(const fw_t *fw, uint8_t axis, uint16_t addr, uint8_t size);

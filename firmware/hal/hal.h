@@ -31,6 +31,24 @@ uint8_t hal_current_rounds(void);
 /* Supply (H-bridge) voltage, units of 0.1 V. */
 uint16_t hal_input_voltage_read_dV(void);
 
+/* Winding temperature of axis' motor, whole degrees C: the board's temperature sense (Present
+ * Temperature, 146; a board without one reads 0). */
+int16_t hal_temperature_read_C(uint8_t axis);
+
+/* Non-zero while the H-bridge channel of axis reports a fault (a VNH5019's EN/DIAG line pulled
+ * low: thermal shutdown, short circuit, under-voltage; its outputs are then off). */
+uint8_t hal_bridge_fault(uint8_t axis);
+
+/* Why the board last started (fw_init reports it): */
+#define HAL_RESET_POWER_ON 0u /* power-up, the reset pin, a programmer */
+#define HAL_RESET_WATCHDOG 1u /* its hardware watchdog: the main loop had stopped */
+#define HAL_RESET_BROWN_OUT 2u /* its supply fell below what it runs on */
+uint8_t hal_reset_cause(void);
+
+/* Axis starts again (power-up, REBOOT): what the board's own guards had cut off of it (the AVR's
+ * encoder-interrupt guard, firmware/arduino/hal_avr.c) goes back into service. */
+void hal_axis_restart(uint8_t axis);
+
 /* Bytes out on the Dynamixel link; the board queues them (a UART TX buffer). */
 void hal_uart_write(const uint8_t *data, uint16_t len);
 

@@ -9,6 +9,12 @@ samples: a timed Cartesian point sequence (run_path, cartesian_samples, the IK o
 nearest the previous one) or a tour of points, each reached along a straight line
 (through_points). Only the wire is used: `dev` is any connected host.device.Device whose robot
 description gives the joints' units.
+
+Every planned move keeps within the joints' Velocity Limit (44), read from the device: the
+firmware bounds its trajectories by it (a faster stream would only lag), and its default keeps a
+move within the edge rate an Arduino Mega counts (docs/faults.md). A plan that needs more --
+a step between two samples faster than VELOCITY_LIMIT_SHARE of a joint's limit -- is stretched in
+time by the factor that brings it there (limit_stretch), and the caller says so.
 """
 
 from __future__ import annotations
@@ -38,6 +44,38 @@ class StreamResult:
 
     def tracking_errors_m(self, chain: SerialChain) -> np.ndarray:
         return np.linalg.norm(chain.position(self.q_meas) - chain.position(self.q_cmd), axis=-1)
+
+
+# Of each joint's Velocity Limit a planned move uses at most: the firmware's position loop lags
+# its trajectory a little, and a stream's samples are not exactly one period apart.
+VELOCITY_LIMIT_SHARE = 0.9
+
+
+def velocity_limits(dev: Device, robot: Robot) -> dict[int, int]:
+    """Each joint's Velocity Limit (44), counts/s, read from the device (0: no bound)."""
+    return {j.id: dev.axis(j.id).read("velocity_limit") for j in robot.joints}
+
+
+def limit_stretch(robot: Robot, t: np.ndarray, q_samples: np.ndarray,
+                  limits: dict[int, int]) -> tuple[float, str]:
+    """The factor (>= 1) the times t of q_samples (rad) must be multiplied by so that no joint
+    moves between two samples faster than VELOCITY_LIMIT_SHARE of its Velocity Limit, and the
+    joint that sets it ("" when 1)."""
+    if len(t) < 2:
+        return 1.0, ""
+    dt = np.diff(np.asarray(t, dtype=float))
+    steps = np.abs(np.diff(np.asarray(q_samples, dtype=float), axis=0))
+    factor, who = 1.0, ""
+    for k, j in enumerate(robot.joints):
+        limit = limits.get(j.id, 0)
+        if limit <= 0:
+            continue
+        need_cps = float(np.max(steps[:, k] * j.counts_per_rad / dt))
+        if need_cps > VELOCITY_LIMIT_SHARE * limit * factor:
+            factor = need_cps / (VELOCITY_LIMIT_SHARE * limit)
+            who = (f"joint {j.name} (ID {j.id}) needs {need_cps:.0f} counts/s, its Velocity "
+                   f"Limit is {limit}")
+    return factor, who
 
 
 def present_q(dev: Device, robot: Robot) -> np.ndarray:
@@ -93,16 +131,24 @@ def cartesian_samples(chain: SerialChain, q_now, times, points, profile: str,
 
 
 def run_path(dev: Device, chain: SerialChain, robot: Robot, times, points, *, profile: str,
-             rate_hz: float, lead_in_s: float, tol_counts: float,
-             timeout_s: float) -> tuple[StreamResult, float]:
+             rate_hz: float, lead_in_s: float, tol_counts: float, timeout_s: float,
+             log: Callable[[str], None] | None = None) -> tuple[StreamResult, float]:
     """Stream a timed point sequence from the present position (a first point at t = 0 is
-    reached after lead_in_s); returns the samples and the sequence's duration."""
+    reached after lead_in_s), its times stretched to the joints' Velocity Limits (log says by
+    how much); returns the samples and the sequence's duration."""
     q_now = present_q(dev, robot)
     times = np.asarray(times, dtype=float) + (lead_in_s if times[0] == 0.0 else 0.0)
     all_t = np.concatenate([[0.0], times])
     all_p = np.concatenate([chain.position(q_now)[None], points])
+    limits = velocity_limits(dev, robot)
     try:
         cart, q_samples = cartesian_samples(chain, q_now, all_t, all_p, profile, rate_hz)
+        factor, who = limit_stretch(robot, cart.t, q_samples, limits)
+        if factor > 1.0 and profile != "step":  # (a step stays one: the firmware plans it)
+            all_t = all_t * factor
+            cart, q_samples = cartesian_samples(chain, q_now, all_t, all_p, profile, rate_hz)
+            if log is not None:
+                log(f"path: its times stretched x{factor:.2f}: {who}")
     except ValueError as exc:  # a sample the arm cannot reach
         raise HilbridgeError(f"path: {exc}") from None
     return stream(dev, robot, cart.t, q_samples, tol_counts, timeout_s), float(all_t[-1])
@@ -168,8 +214,8 @@ def through_points(dev: Device, chain: SerialChain, points: Sequence, *, segment
                    rate_hz: float, tol_counts: float, timeout_s: float,
                    log: Callable[[str], None] | None = None) -> Tour:
     """Move the end effector through points (m, base frame), each along a straight line from
-    where the arm is (quintic profile over segment_s, streamed at rate_hz), settling within
-    tol_counts after each."""
+    where the arm is (quintic profile over segment_s -- longer where a joint's Velocity Limit
+    needs it, log says so -- streamed at rate_hz), settling within tol_counts after each."""
     robot = dev.robot
     if robot is None or len(robot.joints) != chain.n:
         raise HilbridgeError(f"the device needs the description of {chain.name}: give --robot")
@@ -177,6 +223,7 @@ def through_points(dev: Device, chain: SerialChain, points: Sequence, *, segment
     reached: list[Reached] = []
     results: list[PointReached] = []
     streams: list[StreamResult] = []
+    limits = velocity_limits(dev, robot)
     t_offset = 0.0
     for step, target in enumerate(points, start=1):
         if log is not None:
@@ -184,6 +231,13 @@ def through_points(dev: Device, chain: SerialChain, points: Sequence, *, segment
         q_now = present_q(dev, robot)
         try:
             line, q_samples = cartesian_line(chain, q_now, target, "quintic", segment_s, rate_hz)
+            factor, who = limit_stretch(robot, line.t, q_samples, limits)
+            if factor > 1.0:
+                line, q_samples = cartesian_line(chain, q_now, target, "quintic",
+                                                 segment_s * factor, rate_hz)
+                if log is not None:
+                    log(f"step {step}: {segment_s:g} s stretched to {segment_s * factor:.2f} s: "
+                        f"{who}")
         except ValueError as exc:
             raise HilbridgeError(f"point {step}: {exc}") from None
         res = stream(dev, robot, line.t, q_samples, tol_counts, timeout_s)

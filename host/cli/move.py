@@ -13,6 +13,10 @@ settle and prints the final Cartesian error (FK of the reached joints vs the tar
 tracking error (FK of the present joints vs FK of the goal just sent, over the stream); --json:
 {"target_m", "q_goal_rad", "reached_m", "final_error_m", "peak_tracking_error_m", ...}.
 
+move and path keep within the joints' Velocity Limit (44), read from the device: a plan that
+needs more is stretched in time, and a line on stderr says by how much (host/arm/motion.py; a
+`step` profile is left a step: the firmware makes it a move at Velocity Limit).
+
 path runs a point sequence through the same stream: a CSV with a header t,x,y,z (s, m) or a TOML
 file of [[point]] tables {t = 1.0, xyz = [x, y, z]}, as the seeds' point tables. The arm starts
 from where it is at t = 0 (a first point at t = 0 is reached after --lead-in seconds), moves along
@@ -29,6 +33,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -38,9 +44,11 @@ from host.arm.motion import (
     StreamResult,
     cartesian_samples,
     choose_solution,
+    limit_stretch,
     present_q,
     run_path,
     stream,
+    velocity_limits,
 )
 from host.arm.points import read_points
 from host.arm.trajectory import PROFILES, joint_move
@@ -150,24 +158,33 @@ class Move(Command):
         with _connect(args, desc) as dev:
             q_now = present_q(dev, desc)
             q_goal = choose_solution(chain, target, q_now, args.branch)
-            if args.line:
-                line, q_samples = self._line(chain, q_now, target, args)
-                t = line.t
-            else:
-                traj = joint_move(args.profile, q_now, q_goal, args.duration, args.rate)
-                t, q_samples = traj.t, traj.values
+            duration = args.duration
+            t, q_samples = self._plan(chain, q_now, q_goal, target, duration, args)
+            factor, who = limit_stretch(desc, t, q_samples, velocity_limits(dev, desc))
+            if factor > 1.0 and args.profile != "step":
+                duration = math.ceil(duration * factor * args.rate) / args.rate  # whole samples
+                t, q_samples = self._plan(chain, q_now, q_goal, target, duration, args)
+                print(f"hilbridge move: {args.duration:g} s stretched to {duration:.2f} s: {who}",
+                      file=sys.stderr)
             res = stream(dev, desc, t, q_samples, args.tol, args.timeout)
-        summary = _summary(chain, target, res, args.duration)
+        summary = _summary(chain, target, res, duration)
         print(json.dumps(summary) if args.json else _text(summary))
         return 0
 
     @staticmethod
-    def _line(chain, q_now, target, args):
+    def _plan(chain, q_now, q_goal, target, duration_s: float, args):
+        """Times and joint samples of the move over duration_s: along the line (--line) or in
+        joint space."""
+        if not args.line:
+            traj = joint_move(args.profile, q_now, q_goal, duration_s, args.rate)
+            return traj.t, traj.values
         try:
-            return cartesian_samples(chain, q_now, [0.0, args.duration],
-                                     [chain.position(q_now), target], args.profile, args.rate)
+            line, q_samples = cartesian_samples(chain, q_now, [0.0, duration_s],
+                                                [chain.position(q_now), target], args.profile,
+                                                args.rate)
         except ValueError as exc:  # a sample the arm cannot reach
             raise HilbridgeError(f"--line: {exc}") from None
+        return line.t, q_samples
 
 
 class FollowPath(Command):
@@ -192,7 +209,9 @@ class FollowPath(Command):
         with _connect(args, desc) as dev:
             res, duration = run_path(dev, chain, desc, times, points, profile=args.profile,
                                      rate_hz=args.rate, lead_in_s=args.lead_in,
-                                     tol_counts=args.tol, timeout_s=args.timeout)
+                                     tol_counts=args.tol, timeout_s=args.timeout,
+                                     log=lambda line: print(f"hilbridge path: {line}",
+                                                            file=sys.stderr))
         out = Path(args.out)
         plot_path(out, chain, res, points, f"hilbridge path {Path(args.file).name}: "
                                            f"{chain.name}, {args.profile}")

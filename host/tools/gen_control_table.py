@@ -44,6 +44,8 @@ _COUNTS = ("count", 1.0, "count")
 _CPS = ("count/s", 1.0, "count/s")
 _PWM = ("pwm", 100.0 / 885.0, "%")
 _MA = ("mA", 1e-3, "A")
+_DV = ("0.1V", 0.1, "V")
+_DEG_C = ("degC", 1.0, "degC")
 UNITS = {
     "MOVING_THRESHOLD": _CPS,
     "PWM_LIMIT": _PWM,
@@ -66,7 +68,11 @@ UNITS = {
     "PRESENT_POSITION": _COUNTS,
     "VELOCITY_TRAJECTORY": _CPS,
     "POSITION_TRAJECTORY": _COUNTS,
-    "PRESENT_INPUT_VOLTAGE": ("0.1V", 0.1, "V"),
+    "PRESENT_INPUT_VOLTAGE": _DV,
+    "MAX_VOLTAGE_LIMIT": _DV,
+    "MIN_VOLTAGE_LIMIT": _DV,
+    "TEMPERATURE_LIMIT": _DEG_C,
+    "PRESENT_TEMPERATURE": _DEG_C,
 }
 
 _OPS = {

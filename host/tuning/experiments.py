@@ -61,6 +61,7 @@ _SAVED = (
     *POSITION_GAIN_ITEMS,
     "PROFILE_VELOCITY",
     "PROFILE_ACCELERATION",
+    "VELOCITY_LIMIT",
     "GOAL_PWM",
 )
 
@@ -320,8 +321,10 @@ class DeviceExperiments:
 
     def step(self, pid: PID, step_counts: float, t_end: float) -> Response:
         """Write pid's gains (to_table: ValueError naming the item and its limit if one does not
-        fit), step the position by step_counts in Operating Mode 3 with no profile and record
-        t_end s. The Response's t = 0 is the tick that first acts on the new goal."""
+        fit), step the position by step_counts in Operating Mode 3 with no profile and no
+        trajectory bound (Velocity Limit 0: the firmware would make the step a move at the limit;
+        restored after) and record t_end s. The Response's t = 0 is the tick that first acts on
+        the new goal."""
         raw = pid.to_table()
         step_counts = int(round(step_counts))
 
@@ -330,6 +333,7 @@ class DeviceExperiments:
             self._write("OPERATING_MODE", MODE_POSITION)
             self._write("PROFILE_VELOCITY", 0)
             self._write("PROFILE_ACCELERATION", 0)
+            self._write("VELOCITY_LIMIT", 0)
             for name, value in raw.items():
                 self._write(name, value)
             self._write("TORQUE_ENABLE", 1)

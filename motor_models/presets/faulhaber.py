@@ -19,9 +19,19 @@ from motor_models.dc_motor import (
     mV_per_rpm_to_V_s_per_rad,
 )
 from motor_models.presets.preset import Preset
+from motor_models.thermal import ThermalParams
 
 SEED004_SOURCE = ("../shared/seeds/004_ed5c1e99e9a74ec1.txt, section III (motor table; "
                   "IE2-512 encoder in 'Motor Encoder')")
+# Not in the seed, and the 2342 CR datasheet's thermal lines were not found (as its M_R): the 1331
+# SR's figures below (6 / 25 K/W, 5 / 190 s) scaled to the 2342's can -- Rth with the inverse of its
+# surface (23 x 42 mm against 13 x 31 mm: 2.4x), the time constants with its mass against its
+# surface (~1.5x) -- and Faulhaber's +125 deg C for the winding of a CR (graphite) motor.
+SEED004_THERMAL = ThermalParams(
+    Rth1_K_per_W=2.5, Rth2_K_per_W=10.5, tau_w1_s=8.0, tau_w2_s=290.0, T_winding_max_C=125.0,
+    source="estimated from the Faulhaber 1331 T ... SR datasheet (see faulhaber.py)",
+    estimated=True,
+)
 SEED004 = Preset(
     name="seed004",
     aliases=("faulhaber-2342l024cr", "2342l024cr"),
@@ -37,12 +47,14 @@ SEED004 = Preset(
             tau_c_Nm=0.0,                                    # not in the seed (see `missing`)
             V_supply_V=24.0,                                 # nominal voltage 24 V
             source=SEED004_SOURCE,
+            thermal=SEED004_THERMAL,
         ),
         encoder=Encoder(lines_per_rev=512, name="Faulhaber IE2-512", source=SEED004_SOURCE),
     ),
     description="seed 004 arm motor: Faulhaber 2342L024CR (24 V, 7.1 ohm, 26.1 mNm/A) + IE2-512",
     source=SEED004_SOURCE,
-    missing=("b_Nm_s_per_rad", "tau_c_Nm"),  # the 2342 CR datasheet's M_R, I_0 were not found
+    # the 2342 CR datasheet's M_R, I_0 and thermal figures were not found
+    missing=("b_Nm_s_per_rad", "tau_c_Nm", "thermal"),
 )
 
 FAULHABER_1331_SR_SOURCE = (
@@ -69,6 +81,9 @@ def _faulhaber_1331_sr(winding: str, U: float, R: float, n0: float, I0: float, k
                 tau_c_Nm=0.12e-3,         # friction torque M_R = 0.12 mNm (all three windings)
                 V_supply_V=U,
                 source=source,
+                # lines 18-20: Rth1 / Rth2 6 / 25 K/W, tau_w1 / tau_w2 5 / 190 s, rotor +125 C
+                thermal=ThermalParams(Rth1_K_per_W=6.0, Rth2_K_per_W=25.0, tau_w1_s=5.0,
+                                      tau_w2_s=190.0, T_winding_max_C=125.0, source=source),
             ),
             # The datasheet lists IE2-50 ... IE2-400 for this motor; the finest one is used.
             encoder=Encoder(lines_per_rev=400, name="Faulhaber IE2-400", source=source),

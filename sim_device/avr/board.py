@@ -28,7 +28,8 @@ from pathlib import Path
 from motor_models.dc_motor import Drive
 from sim_device.arm import ArmDrive, ArmParams
 from sim_device.board import LockstepBoard
-from sim_device.native import PlantParams
+from sim_device.faults import Fault, FaultC, FaultEventC
+from sim_device.native import PlantParams, ThermalC
 
 ROOT = Path(__file__).resolve().parents[2]
 LIB_PATH = Path(os.environ.get("HILBRIDGE_AVR_LIB", ROOT / "build" / "avr" / "libhbavr.so"))
@@ -61,6 +62,9 @@ BOARDS = {
                  {"INT0": 1, "USART0_RX": 25}, 5),
     "mega-1axis": Chip("ATmega2560", ELF_PATH.with_name("hilbridge-mega-1axis.elf"), 1, 0x21FF,
                        {"INT0": 1, "USART0_RX": 25}, 5),
+    # the Mega build without the encoder guard (hal_avr.c): its watchdog the last line alone
+    "mega-noguard": Chip("ATmega2560", ELF_PATH.with_name("hilbridge-mega-noguard.elf"), 3,
+                         0x21FF, {"INT0": 1, "USART0_RX": 25}, 5),
     "uno": Chip("ATmega328P", ELF_PATH.with_name("hilbridge-uno.elf"), 2, 0x08FF,
                 {"PCINT1": 4, "USART0_RX": 18}, 4),
 }
@@ -73,7 +77,8 @@ class _Config(ctypes.Structure):
 class _AxisStateC(ctypes.Structure):
     _fields_ = [("theta_rad", c_double), ("omega_rad_s", c_double), ("current_A", c_double),
                 ("voltage_V", c_double), ("tau_load_Nm", c_double), ("count", c_int64),
-                ("duty", c_int32), ("edges", c_uint64)]
+                ("duty", c_int32), ("edges", c_uint64), ("winding_C", c_double),
+                ("housing_C", c_double)]
 
 
 class _ProbeStatsC(ctypes.Structure):
@@ -92,7 +97,9 @@ class AvrAxisState:
     tau_load_Nm: float
     count: int  # the shaft's encoder position
     duty: int  # the bridge output as a duty in hal.h units (+-885)
-    edges: int  # transitions raised on the encoder pins
+    edges: int  # transitions the shaft made (on the pins unless an encoder fault lost them)
+    winding_C: float = 25.0  # the thermal model, deg C
+    housing_C: float = 25.0
 
 
 @dataclass(frozen=True)
@@ -142,6 +149,7 @@ def lib() -> ctypes.CDLL:
             "hb_avr_free": (None, [c_void_p]),
             "hb_avr_step_s": (c_double, [c_void_p]),
             "hb_avr_cycles": (c_uint64, [c_void_p]),
+            "hb_avr_resets": (c_uint32, [c_void_p]),
             "hb_avr_steps": (c_uint64, [c_void_p]),
             "hb_avr_time_s": (c_double, [c_void_p]),
             "hb_avr_run": (c_int, [c_void_p, c_uint64]),
@@ -164,6 +172,11 @@ def lib() -> ctypes.CDLL:
             "hb_avr_arm_joints": (c_int, [c_void_p, POINTER(c_double), POINTER(c_double)]),
             "hb_avr_arm_events": (c_uint64, [c_void_p]),
             "hb_avr_bench_bare_s": (c_double, [c_char_p, c_uint64]),
+            "hb_avr_set_fault_seed": (c_int, [c_void_p, c_uint64]),
+            "hb_avr_add_fault": (c_int, [c_void_p, POINTER(FaultC)]),
+            "hb_avr_fault_event": (c_int, [c_void_p, POINTER(FaultEventC)]),
+            "hb_avr_set_thermal": (c_int, [c_void_p, c_uint32, POINTER(ThermalC)]),
+            "hb_avr_brownouts": (c_uint32, [c_void_p]),
         }
         for name, (res, args) in sigs.items():
             fn = getattr(L, name)
@@ -181,12 +194,14 @@ class AvrBoard(LockstepBoard):
     axis_state, set_load_torque), the same arm coupling (arm, arm_zero_rad, arm_update_steps,
     set_end_effector_wrench, arm_joints: the native tier's arm plant, csrc/arm.h), plus the CPU's
     view: cycles, symbol, peek, probe. physics_dt_s None: 50 us, or ARM_PHYSICS_STEP_S with an
-    arm."""
+    arm. faults, fault_seed, add_fault, fault_events: as Board's (sim_device/faults.py); resets
+    (its watchdog's) and brownouts count the CPU's restarts."""
 
     def __init__(self, axes: int = 3, motor: str | Drive | Sequence[str | Drive] = "seed004",
                  physics_dt_s: float | None = None, elf: str | os.PathLike | None = None,
                  arm=None, arm_zero_rad: Sequence[float] | None = None,
-                 arm_update_steps: int | None = None) -> None:
+                 arm_update_steps: int | None = None, faults: Sequence[str | Fault] = (),
+                 fault_seed: int = 0) -> None:
         self._ptr = None
         if not isinstance(axes, int) or not 1 <= axes <= AVR_MAX_AXES:
             raise ValueError(f"axes must be 1..{AVR_MAX_AXES}, got {axes!r}")
@@ -203,6 +218,10 @@ class AvrBoard(LockstepBoard):
         if arm is not None:
             self._attach_arm(arm, arm_zero_rad, arm_update_steps)
         self._init_wire()
+        self._set_thermal()
+        self._init_faults(fault_seed)
+        for f in faults:
+            self.add_fault(f)
 
     def _free(self, ptr) -> None:
         lib().hb_avr_free(ptr)
@@ -232,6 +251,16 @@ class AvrBoard(LockstepBoard):
     def cycles(self) -> int:
         """CPU cycles since reset (boot included)."""
         return lib().hb_avr_cycles(self.ptr)
+
+    @property
+    def resets(self) -> int:
+        """Resets the CPU did by itself since power-on (its hardware watchdog)."""
+        return lib().hb_avr_resets(self.ptr)
+
+    @property
+    def brownouts(self) -> int:
+        """Brown-outs the CPU went through (a supply fault below 6 V, then back)."""
+        return lib().hb_avr_brownouts(self.ptr)
 
     def run_steps(self, n: int) -> None:
         if lib().hb_avr_run(self.ptr, n) != 0:

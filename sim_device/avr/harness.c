@@ -2,6 +2,7 @@
 #define _GNU_SOURCE /* ppoll */
 #include "harness.h"
 
+#include "faults.h"
 #include "pty_io.h"
 
 #include <errno.h>
@@ -48,10 +49,15 @@ typedef struct {
     uint8_t r_ocrl[HB_AVR_MAX_AXES];  /* axis k's compare register ... */
     uint8_t com_bit[HB_AVR_MAX_AXES]; /* ... and its compare-output bit in TCCRnA */
     uint8_t r_dir_port[HB_AVR_MAX_AXES], dir_bit[HB_AVR_MAX_AXES];
+    uint16_t r_pwm_ddr;               /* the PWM pins' direction register: an input is low */
+    uint8_t pwm_ddr_bit[HB_AVR_MAX_AXES];
     char enc_port[HB_AVR_MAX_AXES];
     uint8_t enc_a_pin[HB_AVR_MAX_AXES], enc_b_pin[HB_AVR_MAX_AXES];
     uint32_t cs_axes; /* axes with a current-sense input (ADC channel = axis) */
     uint32_t vin_adc; /* the supply divider's ADC channel */
+    uint32_t temp_adc0, temp_axes; /* the temperature senses' first ADC channel, how many */
+    char diag_port;   /* the bridges' EN/DIAG lines (low = fault) */
+    uint8_t diag_pin[HB_AVR_MAX_AXES];
     uint32_t vectors_end; /* vectors x 4 bytes: a PC below this is an interrupt entry */
 } board_map_t;
 
@@ -61,10 +67,13 @@ static const board_map_t mega_map = {
     .r_ocrl = {0xA8u, 0xAAu, 0xACu},                       /* OCR4A/B/C: pins 6, 7, 8 */
     .com_bit = {0x80u, 0x20u, 0x08u},                      /* COM4A1/B1/C1 */
     .r_dir_port = {0x22u, 0x22u, 0x22u}, .dir_bit = {0x01u, 0x02u, 0x04u}, /* PA0..PA2 */
+    .r_pwm_ddr = 0x101u, .pwm_ddr_bit = {0x08u, 0x10u, 0x20u},              /* DDRH: PH3..PH5 */
     .enc_port = {'D', 'D', 'E'},
     .enc_a_pin = {1, 3, 5}, /* PD1 (20), PD3 (18), PE5 (3) */
     .enc_b_pin = {0, 2, 4}, /* PD0 (21), PD2 (19), PE4 (2) */
     .cs_axes = 3, .vin_adc = 3, /* A0..A2, A3 */
+    .temp_adc0 = 4, .temp_axes = 3, /* A4..A6 */
+    .diag_port = 'C', .diag_pin = {0, 1, 2}, /* PC0..PC2 (37, 36, 35) */
     .vectors_end = 57u * 4u,
 };
 
@@ -74,15 +83,26 @@ static const board_map_t uno_map = {
     .r_ocrl = {0x88u, 0x8Au},                              /* OCR1A/B: pins 9, 10 */
     .com_bit = {0x80u, 0x20u},                             /* COM1A1/B1 */
     .r_dir_port = {0x2Bu, 0x25u}, .dir_bit = {0x80u, 0x01u}, /* PD7 (7), PB0 (8) */
+    .r_pwm_ddr = 0x24u, .pwm_ddr_bit = {0x02u, 0x04u},                   /* DDRB: PB1, PB2 */
     .enc_port = {'C', 'C'},
     .enc_a_pin = {1, 3}, /* PC1 (A1), PC3 (A3) */
     .enc_b_pin = {0, 2}, /* PC0 (A0), PC2 (A2) */
     .cs_axes = 0, .vin_adc = 4, /* no current sense; A4 */
+    .temp_adc0 = 0, .temp_axes = 0, /* no temperature sense */
+    .diag_port = 'D', .diag_pin = {4, 5}, /* PD4, PD5 */
     .vectors_end = 26u * 4u,
 };
 
 #define CS_MV_PER_A 140.0  /* hal_avr.h HB_CS_MV_PER_A */
 #define VIN_DIVIDER 11.0   /* hal_avr.h HB_VIN_DIVIDER */
+#define TEMP_MV_PER_C 10.0 /* hal_avr.h HB_TEMP_MV_PER_C */
+#define AMBIENT_C 25.0
+/* the board's logic regulator: below this the MCU is held in reset (as board.c) */
+#define BROWN_OUT_V 6.0
+#define BROWN_OUT_HYSTERESIS_V 0.5
+#define R_MCUSR 0x54u      /* the reset flags (both chips) */
+#define MCUSR_BORF 0x04u
+#define NOISE_PULSE_CYCLES 16u /* a noise spike: both channels flipped for 1 us */
 
 /* An analog pin at v_mV as simavr takes it. simavr converts floor(mV * 1023 / Vref); the chip's
  * datasheet conversion is floor(Vin * 1024 / Vref), which the firmware's scaling assumes (at
@@ -114,6 +134,13 @@ typedef struct {
     int driven;          /* encoder_drive: pins follow drive_pos instead of the plant */
     double drive_pos, drive_rate;
     avr_irq_t *pin_a, *pin_b;
+    uint8_t dead_mask, dead_ab; /* a dead channel (faults.h) and the level it is stuck at */
+    avr_cycle_count_t pulse_at; /* a noise pulse's flip (then its end), 0: none */
+    int pulse_on;
+    plant_thermal_t thermal;
+    double i2_sum;       /* of the steps since the thermal model's last step */
+    double current_A;    /* the reading the current sense gives (held by a stuck fault) */
+    avr_irq_t *diag;
 } axis_t;
 
 typedef struct {
@@ -154,7 +181,31 @@ struct hb_avr {
     uint16_t p_sp, p_nest_sp, p_sp_low;
     int p_in_nested;
     int dead;
+    uint64_t cycle0;     /* the cycle at which boot ended: board time 0 */
+    void (*cpu_run)(avr_t *avr); /* simavr's run callback (the watchdog swaps it to reset) */
+    uint32_t resets;     /* the CPU's own resets (its watchdog) since power-on */
+    sim_faults_t faults;
+    double rx_ready[RX_CAP]; /* when each queued byte may start on the wire, s */
+    double rx_last_ready;
+    double tx_ready[TX_CAP]; /* when each sent byte is readable, s (a delay fault) */
+    double v_nominal_V;
+    int in_reset;        /* browned out: the CPU held in reset */
+    uint32_t brownouts;
+    uint32_t steps_per_ms, step_in_ms;
+    avr_irq_t *temp[HB_AVR_MAX_AXES];
 };
+
+/* Board time, s: since the end of boot (as hb_avr_time_s at a step boundary), to the cycle. */
+static double board_s(const hb_avr_t *b)
+{
+    return (double)(b->avr->cycle - b->cycle0) / HB_AVR_F_CPU;
+}
+
+static avr_cycle_count_t cycle_at(const hb_avr_t *b, double t_s)
+{
+    double c = t_s * HB_AVR_F_CPU + (double)b->cycle0;
+    return c <= (double)b->avr->cycle ? b->avr->cycle : (avr_cycle_count_t)ceil(c);
+}
 
 /* ---- UART ----------------------------------------------------------------------------------- */
 
@@ -206,7 +257,10 @@ static avr_cycle_count_t rx_frame_end(avr_t *avr, avr_cycle_count_t when, void *
         uart_fifo_write(&u->input, byte);
         avr_raise_interrupt(avr, &u->rxc);
     }
-    return b->rx_len > 0 ? when + frame_cycles(b) : 0;
+    if (b->rx_len == 0)
+        return 0;
+    avr_cycle_count_t start = cycle_at(b, b->rx_ready[b->rx_head]);
+    return (start > when ? start : when) + frame_cycles(b);
 }
 
 /* Reading UDR0 with the second byte of its FIFO unread leaves RXC0 set and the interrupt due again,
@@ -229,19 +283,39 @@ static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param)
         b->tx_lost++;
         return;
     }
-    b->tx[(b->tx_head + b->tx_len) % TX_CAP] = (uint8_t)value;
+    uint32_t at = (b->tx_head + b->tx_len) % TX_CAP;
+    b->tx[at] = (uint8_t)value;
+    double ready = board_s(b); /* (simavr reports a byte when the firmware writes UDR0) */
+    if (b->faults.kinds)
+        ready += sim_faults_wire_delay_s(&b->faults);
+    uint32_t last = (b->tx_head + b->tx_len + TX_CAP - 1u) % TX_CAP;
+    b->tx_ready[at] = b->tx_len && b->tx_ready[last] > ready ? b->tx_ready[last] : ready;
     b->tx_len++;
 }
 
 void hb_avr_rx(hb_avr_t *b, const uint8_t *data, uint32_t len)
 {
     int idle = b->rx_len == 0;
+    double t = board_s(b);
+    sim_faults_t *fs = &b->faults;
     for (uint32_t k = 0; k < len && b->rx_len < RX_CAP; k++) {
-        b->rx[(b->rx_head + b->rx_len) % RX_CAP] = data[k];
+        int byte = fs->kinds ? sim_faults_wire_byte(fs, t, 0, data[k]) : data[k];
+        if (byte < 0)
+            continue;
+        double delay = fs->kinds ? sim_faults_wire_delay_s(fs) : 0.0;
+        double ready = b->rx_len == 0 || delay > 0.0 ? t + delay : 0.0;
+        ready = ready > b->rx_last_ready ? ready : b->rx_last_ready;
+        b->rx_last_ready = ready;
+        uint32_t at = (b->rx_head + b->rx_len) % RX_CAP;
+        b->rx[at] = (uint8_t)byte;
+        b->rx_ready[at] = ready;
         b->rx_len++;
     }
-    if (idle && b->rx_len > 0) /* the first byte's stop bit is one frame from now */
-        avr_cycle_timer_register(b->avr, frame_cycles(b), rx_frame_end, b);
+    if (idle && b->rx_len > 0) { /* the first byte's stop bit is one frame after it starts */
+        avr_cycle_count_t start = cycle_at(b, b->rx_ready[b->rx_head]);
+        avr_cycle_timer_register(b->avr, start - b->avr->cycle + frame_cycles(b), rx_frame_end,
+                                 b);
+    }
 }
 
 uint64_t hb_avr_rx_overruns(const hb_avr_t *b)
@@ -251,12 +325,18 @@ uint64_t hb_avr_rx_overruns(const hb_avr_t *b)
 
 uint32_t hb_avr_tx(hb_avr_t *b, uint8_t *out, uint32_t cap)
 {
-    uint32_t n = b->tx_len < cap ? b->tx_len : cap;
-    for (uint32_t k = 0; k < n; k++)
-        out[k] = b->tx[(b->tx_head + k) % TX_CAP];
+    double t = board_s(b);
+    uint32_t n = 0, kept = 0;
+    while (n < b->tx_len && n < cap && b->tx_ready[(b->tx_head + n) % TX_CAP] <= t) {
+        uint8_t byte = b->tx[(b->tx_head + n) % TX_CAP];
+        int got = b->faults.kinds ? sim_faults_wire_byte(&b->faults, t, 1, byte) : byte;
+        if (got >= 0)
+            out[kept++] = (uint8_t)got;
+        n++;
+    }
     b->tx_head = (b->tx_head + n) % TX_CAP;
     b->tx_len -= n;
-    return n;
+    return kept;
 }
 
 uint32_t hb_avr_baud(const hb_avr_t *b)
@@ -281,13 +361,21 @@ static void declare_external(hb_avr_t *b, char port)
         value |= (b->ax[k].pin_ab & 2u) ? a_bit : 0u;
         value |= (b->ax[k].pin_ab & 1u) ? b_bit : 0u;
     }
+    if (m->diag_port == port) { /* the bridges' fault lines: high (pulled up) but in a fault */
+        for (uint32_t k = 0; k < m->axes; k++) {
+            uint8_t bit = (uint8_t)(1u << m->diag_pin[k]);
+            mask |= bit;
+            value |= b->faults.bridge[k] ? 0u : bit;
+        }
+    }
     avr_ioport_external_t ext = {.name = (unsigned long)port, .mask = mask, .value = value};
     avr_ioctl(b->avr, AVR_IOCTL_IOPORT_SET_EXTERNAL(port), &ext);
 }
 
 static void set_pins(hb_avr_t *b, axis_t *a, int64_t count)
 {
-    uint8_t ab = plant_ab_of_count(count);
+    /* a dead channel keeps its level (faults.h) */
+    uint8_t ab = (uint8_t)((plant_ab_of_count(count) & ~a->dead_mask) | (a->dead_ab & a->dead_mask));
     uint8_t changed = ab ^ a->pin_ab;
     if (changed == 0)
         return;
@@ -312,8 +400,17 @@ static avr_cycle_count_t edge_timer(avr_t *avr, avr_cycle_count_t when, void *pa
             a->edge_head = (a->edge_head + 1) % EDGE_CAP;
             a->edge_len--;
         }
+        if (a->pulse_at && a->pulse_at <= when) { /* a noise pulse: both channels, and back */
+            uint8_t ab = a->pulse_on ? a->pin_ab : (uint8_t)(a->pin_ab ^ 3u);
+            avr_raise_irq(a->pin_a, (ab >> 1) & 1u);
+            avr_raise_irq(a->pin_b, ab & 1u);
+            a->pulse_on = !a->pulse_on;
+            a->pulse_at = a->pulse_on ? when + NOISE_PULSE_CYCLES : 0;
+        }
         if (a->edge_len > 0 && (next == 0 || a->edge[a->edge_head].cycle < next))
             next = a->edge[a->edge_head].cycle;
+        if (a->pulse_at && (next == 0 || a->pulse_at < next))
+            next = a->pulse_at;
     }
     return next;
 }
@@ -336,27 +433,50 @@ static void schedule_edges(hb_avr_t *b, axis_t *a, double x0, double x1, int64_t
 {
     int64_t c = a->pin_count;
     double span = x1 - x0;
+    /* the encoder missing edges above a rate (faults.h): each lost with the probability that
+     * leaves that rate; the pins then jump to the next edge's levels */
+    sim_faults_t *fs = &b->faults;
+    uint32_t k = (uint32_t)(a - b->ax);
+    double above = fs->missed_above[k], p_miss = 0.0;
+    if (above > 0.0) {
+        double rate = fabs((double)(target - c)) / hb_avr_step_s(b);
+        p_miss = rate > above ? 1.0 - above / rate : 0.0;
+    }
+    uint32_t missed = 0;
     while (c != target) {
         int64_t next = c < target ? c + 1 : c - 1;
         double boundary = (double)(c < target ? next : c);
         double f = span != 0.0 ? (boundary - x0) / span : 1.0;
         f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
-        push_edge(b, a, c0 + 1u + (avr_cycle_count_t)(f * (double)(b->cycles_per_step - 1u)), next);
         c = next;
+        if (p_miss > 0.0 && next != target && sim_faults_chance(fs, p_miss)) {
+            missed++;
+            a->edges++;
+            continue;
+        }
+        push_edge(b, a, c0 + 1u + (avr_cycle_count_t)(f * (double)(b->cycles_per_step - 1u)), next);
     }
     a->pin_count = c;
+    if (missed)
+        sim_faults_log(fs, board_s(b), SIM_FAULT_ENCODER_MISSED, k, SIM_FAULT_EVENT, missed);
 }
 
 /* ---- plant step ------------------------------------------------------------------------------ */
 
 static double bridge_voltage(hb_avr_t *b, uint32_t k, int32_t *duty)
 {
+    if (b->faults.bridge[k]) { /* outputs off: the winding open, at the back-EMF (board.c) */
+        *duty = 0;
+        return b->plant[k].p.Ke_V_s_per_rad * b->plant[k].omega_rad_s;
+    }
     const board_map_t *m = b->map;
     const uint8_t *d = b->avr->data;
     uint32_t top = d[m->r_icrl] | ((uint32_t)d[m->r_icrl + 1] << 8);
     uint32_t ocr = d[m->r_ocrl[k]] | ((uint32_t)d[m->r_ocrl[k] + 1] << 8);
     double frac = 0.0;
-    if ((d[m->r_tccra] & m->com_bit[k]) && top > 0)
+    /* the compare output drives the pin only as an output: an input is pulled low at the
+     * bridge's PWM input (the board's guards, a reset), which then brakes */
+    if ((d[m->r_tccra] & m->com_bit[k]) && (d[m->r_pwm_ddr] & m->pwm_ddr_bit[k]) && top > 0)
         frac = ocr >= top ? 1.0 : (double)(ocr + 1u) / (double)(top + 1u);
     if (d[m->r_dir_port[k]] & m->dir_bit[k])
         frac = -frac;
@@ -373,10 +493,24 @@ static void plant_steps_begin(hb_avr_t *b)
         axis_t *a = &b->ax[k];
         const plant_t *pl = &b->plant[k];
         V[k] = a->voltage_V = bridge_voltage(b, k, &a->duty);
-        /* the sense outputs at the start of the step (the ADC samples within it) */
-        if (k < b->map->cs_axes)
-            raise_analog_mV(b->adc[k], fabs(pl->i_A) * CS_MV_PER_A);
+        /* the sense outputs at the start of the step (the ADC samples within it); a stuck sense
+         * holds its reading, a noisy one adds to it (faults.h) */
+        if (k < b->map->cs_axes) {
+            if (!b->faults.current_stuck[k]) {
+                a->current_A = pl->i_A;
+                if (b->faults.current_noise_A[k] > 0.0)
+                    a->current_A += b->faults.current_noise_A[k] * sim_faults_normal(&b->faults);
+            }
+            raise_analog_mV(b->adc[k], fabs(a->current_A) * CS_MV_PER_A);
+        }
         x0_of[k] = pl->theta_rad * pl->counts_per_rad;
+        if (sim_faults_chance(&b->faults, b->faults.noise_hz[k] * hb_avr_step_s(b)) &&
+            !a->pulse_at) {
+            a->pulse_at = c0 + 1u + (avr_cycle_count_t)(sim_faults_uniform(&b->faults) *
+                                                         (double)(b->cycles_per_step - 1u));
+            a->pulse_on = 0;
+            sim_faults_log(&b->faults, board_s(b), SIM_FAULT_ENCODER_NOISE, k, SIM_FAULT_EVENT, 1);
+        }
     }
     if (b->arm)
         arm_plant_step(b->arm, b->plant, V);
@@ -385,6 +519,7 @@ static void plant_steps_begin(hb_avr_t *b)
             plant_step(&b->plant[k], V[k]);
     for (uint32_t k = 0; k < b->n_axes; k++) {
         axis_t *a = &b->ax[k];
+        a->i2_sum += b->plant[k].i_A * b->plant[k].i_A;
         double x0 = x0_of[k], x1 = b->plant[k].theta_rad * b->plant[k].counts_per_rad;
         if (a->driven) {
             x0 = a->drive_pos;
@@ -462,16 +597,122 @@ static void probe_instruction(hb_avr_t *b)
     }
 }
 
+/* The CPU was reset (its watchdog, a brown-out): simavr 1.6 keeps its cycle count but cancels
+ * every cycle timer and clears the I/O registers, the PIN registers among them, so the harness
+ * puts back what it keeps going across a reset: the encoder's levels (toggled, since simavr
+ * passes on only a change; the encoder interrupts are off after a reset), its edge and receive
+ * timers, the external pins. */
+static void cpu_reset_seen(hb_avr_t *b)
+{
+    avr_t *avr = b->avr;
+    b->active = -1; /* a probe under way measured the program before the reset */
+    for (uint32_t k = 0; k < b->map->axes; k++) {
+        axis_t *a = &b->ax[k];
+        uint32_t lv_a = (a->pin_ab >> 1) & 1u, lv_b = a->pin_ab & 1u;
+        avr_raise_irq(a->pin_a, lv_a ^ 1u);
+        avr_raise_irq(a->pin_a, lv_a);
+        avr_raise_irq(a->pin_b, lv_b ^ 1u);
+        avr_raise_irq(a->pin_b, lv_b);
+        if (a->diag) { /* the bridge's fault line too (high: no fault) */
+            uint32_t ok = !b->faults.bridge[k];
+            avr_raise_irq(a->diag, ok ^ 1u);
+            avr_raise_irq(a->diag, ok);
+        }
+    }
+    avr_cycle_count_t first = edge_timer(avr, avr->cycle, b);
+    if (first)
+        avr_cycle_timer_register(avr, first - avr->cycle, edge_timer, b);
+    if (b->rx_len > 0)
+        avr_cycle_timer_register(avr, frame_cycles(b), rx_frame_end, b);
+    for (uint32_t k = 0; k < b->map->axes; k++)
+        declare_external(b, b->map->enc_port[k]);
+    declare_external(b, b->map->diag_port);
+}
+
+/* The supply brown-out (faults.h): below BROWN_OUT_V the MCU is held in reset (its pins inputs:
+ * the bridges' PWM inputs low, braked), and runs from reset again when the supply is back above
+ * it plus the hysteresis, with MCUSR's BORF set as the chip's brown-out detector sets it. */
+static void brown_out(hb_avr_t *b, double v)
+{
+    avr_t *avr = b->avr;
+    if (!b->in_reset && v < BROWN_OUT_V) {
+        avr_reset(avr);
+        cpu_reset_seen(b);
+        b->in_reset = 1;
+        sim_faults_log(&b->faults, board_s(b), SIM_FAULT_SUPPLY, 0, SIM_FAULT_EVENT, v);
+    } else if (b->in_reset && v >= BROWN_OUT_V + BROWN_OUT_HYSTERESIS_V) {
+        avr_reset(avr);
+        cpu_reset_seen(b);
+        avr->data[R_MCUSR] |= MCUSR_BORF;
+        b->in_reset = 0;
+        b->brownouts++;
+        sim_faults_log(&b->faults, board_s(b), SIM_FAULT_SUPPLY, 0, SIM_FAULT_EVENT, v);
+    }
+}
+
+/* Every ms of board time: the faults' active set, what it does to the supply, the bridges' fault
+ * lines, the rotors and the encoders' dead channels; the thermal model and the temperature
+ * senses (an LM35 on each motor, 10 mV per deg C). */
+static void every_ms(hb_avr_t *b)
+{
+    sim_faults_t *fs = &b->faults;
+    sim_faults_update(fs, board_s(b));
+    double v = isnan(fs->supply_V) ? b->v_nominal_V : fs->supply_V;
+    if (v != b->v_supply_V) {
+        b->v_supply_V = v;
+        raise_analog_mV(b->adc[HB_AVR_MAX_AXES], v * 1000.0 / VIN_DIVIDER);
+    }
+    brown_out(b, v);
+    double ambient = isnan(fs->ambient_C) ? AMBIENT_C : fs->ambient_C;
+    int diag_changed = 0;
+    for (uint32_t k = 0; k < b->n_axes; k++) {
+        axis_t *a = &b->ax[k];
+        b->plant[k].locked = fs->stall[k];
+        if (fs->dead[k] != a->dead_mask) {
+            a->dead_mask = fs->dead[k];
+            a->dead_ab = a->pin_ab;
+        }
+        if (a->diag && a->diag->value != (uint32_t)!fs->bridge[k]) /* the line: low = fault */
+            diag_changed = 1;
+        double P_W = a->i2_sum / b->steps_per_ms * b->plant[k].p.R_ohm;
+        a->i2_sum = 0.0;
+        plant_thermal_step(&a->thermal, P_W, ambient, 1e-3);
+        if (k < b->map->temp_axes)
+            raise_analog_mV(b->temp[k], a->thermal.T_w_C * TEMP_MV_PER_C);
+    }
+    if (diag_changed) {
+        declare_external(b, b->map->diag_port);
+        for (uint32_t k = 0; k < b->n_axes; k++) {
+            axis_t *a = &b->ax[k];
+            if (a->diag && a->diag->value != (uint32_t)!b->faults.bridge[k])
+                avr_raise_irq(a->diag, (uint32_t)!b->faults.bridge[k]);
+        }
+    }
+}
+
+/* Run the CPU until its cycle count reaches end (of the count before any reset in the way). */
 static int run_cpu_until(hb_avr_t *b, avr_cycle_count_t end)
 {
     avr_t *avr = b->avr;
+    if (b->in_reset) { /* held in reset: no instruction runs, the pins still change */
+        avr->cycle = end;
+        avr_cycle_timer_process(avr);
+        return 0;
+    }
     while (avr->cycle < end) {
         if (b->n_probes)
             probe_instruction(b);
+        /* simavr's watchdog resets the CPU by swapping its run callback for one that does
+         * (avr_watchdog.c): this call is the reset, not an instruction */
+        int resetting = avr->run != b->cpu_run;
         avr->run(avr);
         if (avr->state == cpu_Done || avr->state == cpu_Crashed) {
             b->dead = 1;
             return -1;
+        }
+        if (resetting) {
+            cpu_reset_seen(b);
+            b->resets++;
         }
     }
     return 0;
@@ -484,6 +725,9 @@ int hb_avr_run(hb_avr_t *b, uint64_t steps)
     for (uint64_t k = 0; k < steps; k++) {
         /* simavr's transmitter paces bytes by this; see frame_cycles */
         b->uart->cycles_per_byte = frame_cycles(b);
+        if (b->step_in_ms == 0)
+            every_ms(b);
+        b->step_in_ms = b->step_in_ms + 1u == b->steps_per_ms ? 0u : b->step_in_ms + 1u;
         avr_cycle_count_t end = b->avr->cycle + b->cycles_per_step;
         plant_steps_begin(b);
         if (run_cpu_until(b, end) != 0)
@@ -592,7 +836,8 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
     if (msg == NULL) {
         b->map = map;
         b->n_axes = cfg->n_axes;
-        b->v_supply_V = cfg->v_supply_V;
+        b->v_nominal_V = b->v_supply_V = cfg->v_supply_V;
+        sim_faults_init(&b->faults, 0);
         b->cycles_per_step = (uint32_t)floor(cfg->physics_dt_max_s * HB_AVR_F_CPU + 1e-9);
         b->active = -1;
         for (uint32_t k = 0; k < b->n_axes && msg == NULL; k++) {
@@ -623,6 +868,7 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
     avr->frequency = HB_AVR_F_CPU;
     avr->vcc = avr->avcc = avr->aref = 5000; /* mV */
     avr->sleep = no_sleep;
+    b->cpu_run = avr->run;
     uint32_t flags = 0; /* no stdio echo, no usleep while the firmware polls the status register */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     for (avr_io_t *io = avr->io_port; io != NULL; io = io->next) {
@@ -643,6 +889,21 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
     avr->io[AVR_DATA_TO_IO(R_UDR0)].r.param = b;
     for (uint32_t k = 0; k < map->cs_axes; k++)
         b->adc[k] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + k);
+    for (uint32_t k = 0; k < map->temp_axes; k++) {
+        b->temp[k] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + map->temp_adc0 + k);
+        raise_analog_mV(b->temp[k], AMBIENT_C * TEMP_MV_PER_C);
+    }
+    for (uint32_t k = 0; k < b->n_axes; k++)
+        plant_thermal_init(&b->ax[k].thermal, &(plant_thermal_params_t){0}, AMBIENT_C);
+    for (uint32_t k = 0; k < map->axes; k++) {
+        b->ax[k].diag = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(map->diag_port),
+                                      map->diag_pin[k]);
+        avr_raise_irq(b->ax[k].diag, 1); /* no fault */
+    }
+    declare_external(b, map->diag_port);
+    b->steps_per_ms = (uint32_t)lround(1e-3 / hb_avr_step_s(b));
+    if (b->steps_per_ms == 0)
+        b->steps_per_ms = 1;
     b->adc[HB_AVR_MAX_AXES] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + map->vin_adc);
     raise_analog_mV(b->adc[HB_AVR_MAX_AXES], b->v_supply_V * 1000.0 / VIN_DIVIDER);
     /* simavr polls a pin that falls while its INTn is in low-level mode (ISC = 00, the reset
@@ -663,6 +924,8 @@ hb_avr_t *hb_avr_new(const char *elf_path, const hb_avr_config_t *cfg, const pla
         declare_external(b, map->enc_port[k]);
     hb_avr_run(b, (uint64_t)ceil(BOOT_S / hb_avr_step_s(b)));
     b->steps = 0;
+    b->step_in_ms = 0;
+    b->cycle0 = b->avr->cycle;
     for (uint32_t k = 0; k < b->n_axes; k++)
         b->ax[k].edges = 0;
     if (b->dead) {
@@ -763,6 +1026,11 @@ uint64_t hb_avr_cycles(const hb_avr_t *b)
     return b->avr->cycle;
 }
 
+uint32_t hb_avr_resets(const hb_avr_t *b)
+{
+    return b->resets;
+}
+
 uint64_t hb_avr_steps(const hb_avr_t *b)
 {
     return b->steps;
@@ -788,7 +1056,43 @@ int hb_avr_axis_state(const hb_avr_t *b, uint32_t axis, hb_avr_axis_state_t *out
     out->count = pl->count;
     out->duty = a->duty;
     out->edges = a->edges;
+    out->winding_C = a->thermal.T_w_C;
+    out->housing_C = a->thermal.T_h_C;
     return 0;
+}
+
+int hb_avr_set_fault_seed(hb_avr_t *b, uint64_t seed)
+{
+    if (b->faults.n != 0)
+        return -1;
+    sim_faults_init(&b->faults, seed);
+    return 0;
+}
+
+int hb_avr_add_fault(hb_avr_t *b, const sim_fault_t *f)
+{
+    if (f->axis >= b->n_axes && f->kind >= SIM_FAULT_ENCODER_NOISE && f->kind <= SIM_FAULT_BRIDGE)
+        return -1;
+    if (b->arm && f->kind == SIM_FAULT_STALL)
+        return -2;
+    return sim_faults_add(&b->faults, f);
+}
+
+int hb_avr_fault_event(hb_avr_t *b, sim_fault_event_t *out)
+{
+    return sim_faults_log_take(&b->faults, out);
+}
+
+int hb_avr_set_thermal(hb_avr_t *b, uint32_t axis, const plant_thermal_params_t *p)
+{
+    if (axis >= b->n_axes)
+        return -1;
+    return plant_thermal_init(&b->ax[axis].thermal, p, b->ax[axis].thermal.T_w_C);
+}
+
+uint32_t hb_avr_brownouts(const hb_avr_t *b)
+{
+    return b->brownouts;
 }
 
 int hb_avr_set_load_torque(hb_avr_t *b, uint32_t axis, double tau_Nm)
@@ -893,7 +1197,7 @@ static uint32_t uart_out(void *b, uint8_t *out, uint32_t cap)
 
 int hb_avr_serve(hb_avr_t *b, int fd, const volatile int32_t *stop)
 {
-    int err = pty_set_nonblock(fd);
+    int err = fd >= 0 ? pty_set_nonblock(fd) : 0;
     if (err != 0)
         return err;
     static __thread pty_out_t out; /* 8 KB: kept off the stack of the serving thread */
@@ -908,6 +1212,14 @@ int hb_avr_serve(hb_avr_t *b, int fd, const volatile int32_t *stop)
             uint64_t n = target - b->steps;
             if (hb_avr_run(b, n < chunk ? n : chunk) != 0)
                 return -EFAULT; /* the CPU crashed */
+        }
+        if (fd < 0) { /* no pty (unplugged): the board runs on, paced */
+            if (b->steps >= target) {
+                double wait = pty_pace_wait_s(&pace, b->steps + 1u, h, SERVE_CHUNK_S);
+                struct timespec ts = {0, (long)(wait * 1e9)};
+                nanosleep(&ts, NULL);
+            }
+            continue;
         }
         pty_drain(fd, uart_in, b, &err);
         if (err == 0)

@@ -27,6 +27,7 @@
 #include <stdint.h>
 
 #include "arm.h"
+#include "faults.h"
 #include "plant.h"
 
 #define HB_AVR_MAX_AXES 3u
@@ -49,7 +50,10 @@ typedef struct {
     double tau_load_Nm;
     int64_t count;             /* the shaft's encoder position */
     int32_t duty;              /* the bridge's output as a duty in hal.h units, +-885 */
-    uint64_t edges;            /* transitions raised on the encoder pins */
+    uint64_t edges;            /* transitions the shaft made (raised on the encoder pins unless
+                                  an encoder fault lost them) */
+    double winding_C;          /* the thermal model (plant.h), deg C */
+    double housing_C;
 } hb_avr_axis_state_t;
 
 /* Cycles of one probed routine: from the instruction at its address to the return (SP back above
@@ -81,6 +85,9 @@ uint64_t hb_avr_arm_events(const hb_avr_t *b);
 
 double hb_avr_step_s(const hb_avr_t *b);
 uint64_t hb_avr_cycles(const hb_avr_t *b);
+/* Resets the CPU did by itself since power-on (its watchdog; simavr, avr_watchdog.c): the board
+ * runs on from reset, the plant and the wire keep their time. */
+uint32_t hb_avr_resets(const hb_avr_t *b);
 uint64_t hb_avr_steps(const hb_avr_t *b);
 double hb_avr_time_s(const hb_avr_t *b);
 
@@ -101,6 +108,20 @@ int hb_avr_set_load_torque(hb_avr_t *b, uint32_t axis, double tau_Nm);
 /* Drive axis' encoder pins at a constant edge rate (edges/s, signed) instead of the plant, from
  * now on; NaN gives the pins back to the plant (from the count reached). */
 int hb_avr_encoder_drive(hb_avr_t *b, uint32_t axis, double edges_per_s);
+
+/* Faults (sim_device/csrc/faults.h), as the native board's (board.h): the seed (before the first
+ * fault), a fault into the schedule (0; -1 not a fault or not this board's axis; -2 a stall on an
+ * arm), the log.  The wire's act on USART0's bytes, the encoders' on the pins, the current sense
+ * on its ADC pins, a bridge fault opens the winding and pulls its EN/DIAG line low, the supply
+ * drives the bridges and the supply divider's pin and, below 6 V, holds the CPU in reset (then
+ * it runs from reset with BORF set).  The winding temperatures follow the thermal model on the
+ * copper loss and reach the Mega's temperature senses (A4..A6, 10 mV per deg C). */
+int hb_avr_set_fault_seed(hb_avr_t *b, uint64_t seed);
+int hb_avr_add_fault(hb_avr_t *b, const sim_fault_t *f);
+int hb_avr_fault_event(hb_avr_t *b, sim_fault_event_t *out);
+int hb_avr_set_thermal(hb_avr_t *b, uint32_t axis, const plant_thermal_params_t *p);
+/* Brown-outs the CPU went through (held in reset, then run from reset). */
+uint32_t hb_avr_brownouts(const hb_avr_t *b);
 
 /* The byte address of an ELF symbol (functions: flash, data: 0x800000 + RAM), or -1. */
 int64_t hb_avr_symbol(const hb_avr_t *b, const char *name);

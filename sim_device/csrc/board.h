@@ -13,7 +13,17 @@
  * sim_board_rx is called, and the answer is readable at once; paced -- both directions move at the
  * link's baud rate (10 bits per byte, the rate the firmware set with hal_uart_set_baud, 1 Mbit/s at
  * power-on): received bytes are delivered one byte time apart and transmitted bytes become readable
- * when their last bit has left, both at step-boundary resolution.
+ * when their last bit has left, both at step-boundary resolution; a status packet starts after the
+ * Return Delay Time (9, 2 us a unit) of the axis whose ID it carries (the first of the statuses
+ * one instruction packet makes).
+ *
+ * Faults (faults.h; sim_board_add_fault): the wire's loss, bit flips and delay act on the bytes
+ * in both directions; the encoders' on the edges delivered; the current sense, the bridges'
+ * fault lines and the temperatures at each tick; a stall locks the plant's rotor; the supply
+ * sets the bridge voltage and the sensed supply, and below BROWN_OUT_V (6 V: the board's 5 V
+ * logic regulator) holds the firmware in reset, which then starts again from power-on with
+ * hal_reset_cause() = HAL_RESET_BROWN_OUT.  The winding's temperature follows the thermal model
+ * (plant.h, sim_board_set_thermal; none: the ambient, 25 deg C) on the copper loss i^2 R.
  *
  * The realtime serve loop (paced to the wall clock, on a pty and a CAN socket) is serve.h.
  */
@@ -23,6 +33,7 @@
 #include <stdint.h>
 
 #include "arm.h"
+#include "faults.h"
 #include "plant.h"
 
 typedef struct sim_board sim_board_t;
@@ -45,8 +56,11 @@ typedef struct {
     int32_t duty;             /* last PWM the firmware wrote, +-HAL_PWM_MAX */
     int32_t present_position; /* the firmware's Present Position (132), counts */
     uint32_t hardware_error_status; /* the firmware's Hardware Error Status (70) */
-    uint64_t edges;           /* encoder transitions delivered to fw_encoder_edge */
-    uint64_t glitches;        /* double transitions injected by sim_board_inject_encoder_glitch */
+    uint64_t edges;           /* encoder transitions the shaft made (all reach the firmware
+                                 unless an encoder fault loses them) */
+    uint64_t glitches;        /* noise spikes injected (sim_board_inject_encoder_glitch, faults) */
+    double winding_C;         /* the thermal model (plant.h): winding and housing, deg C */
+    double housing_C;
 } sim_axis_state_t;
 
 uint32_t sim_board_max_axes(void);
@@ -109,6 +123,22 @@ int sim_board_set_arm_wrench(sim_board_t *b, const double f_ext[6]);
 int sim_board_arm_joints(const sim_board_t *b, double *q, double *qd);
 /* Physics steps that took the arm's friction event path (stiction, reversals; arm.h). */
 uint64_t sim_board_arm_events(const sim_board_t *b);
+
+/* The faults' generator from seed (before any fault is added: 0, else -1); the default seed is
+ * 0. */
+int sim_board_set_fault_seed(sim_board_t *b, uint64_t seed);
+/* A fault into the schedule: 0; -1 if it is not one (faults.h) or its axis is not the board's;
+ * -2 for a stall on an arm board (the arm plant has no locked joint). */
+int sim_board_add_fault(sim_board_t *b, const sim_fault_t *f);
+/* The oldest fault log entry (faults.h) into *out: 1, or 0 if none; entries lost to a full log. */
+int sim_board_fault_event(sim_board_t *b, sim_fault_event_t *out);
+uint32_t sim_board_fault_events_lost(const sim_board_t *b);
+/* Axis' winding thermal model (plant.h; all zero: none), from its present temperature. 0 or -1. */
+int sim_board_set_thermal(sim_board_t *b, uint32_t axis, const plant_thermal_params_t *p);
+/* The firmware's restarts since power-on (brown-outs). */
+uint32_t sim_board_resets(const sim_board_t *b);
+/* When the oldest byte the firmware sent becomes readable, s of board time (INFINITY: none). */
+double sim_board_tx_due_s(const sim_board_t *b);
 
 /* Fault injection: one noise spike on axis' encoder -- both channels flip and flip back, i.e. two
  * double transitions delivered to fw_encoder_edge (each one an encoder error for the decoder). */

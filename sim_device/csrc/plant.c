@@ -192,6 +192,38 @@ static void from_rest(plant_t *pl, double r, const double x[3], double V, double
     }
 }
 
+void plant_step_locked(plant_t *pl, double V)
+{
+    pl->i_A = stuck_current(&pl->p, pl->stuck_decay, pl->i_A, V);
+    pl->omega_rad_s = 0.0;
+}
+
+int plant_thermal_init(plant_thermal_t *th, const plant_thermal_params_t *p, double T_C)
+{
+    int none = p->Rth1_K_per_W == 0.0 && p->Rth2_K_per_W == 0.0 && p->tau_w1_s == 0.0 &&
+               p->tau_w2_s == 0.0;
+    int all = p->Rth1_K_per_W > 0.0 && p->Rth2_K_per_W > 0.0 && p->tau_w1_s > 0.0 &&
+              p->tau_w2_s > 0.0;
+    if (!none && !all)
+        return -1;
+    th->p = *p;
+    th->T_w_C = th->T_h_C = T_C;
+    return 0;
+}
+
+void plant_thermal_step(plant_thermal_t *th, double P_W, double T_amb_C, double dt_s)
+{
+    const plant_thermal_params_t *p = &th->p;
+    if (p->Rth1_K_per_W == 0.0) {
+        th->T_w_C = th->T_h_C = T_amb_C;
+        return;
+    }
+    double q_wh = (th->T_w_C - th->T_h_C) / p->Rth1_K_per_W; /* W, winding to housing */
+    double q_ha = (th->T_h_C - T_amb_C) / p->Rth2_K_per_W;   /* W, housing to ambient */
+    th->T_w_C += dt_s * (P_W - q_wh) * p->Rth1_K_per_W / p->tau_w1_s; /* / C_w */
+    th->T_h_C += dt_s * (q_wh - q_ha) * p->Rth2_K_per_W / p->tau_w2_s; /* / C_h */
+}
+
 void plant_step_event(plant_t *pl, double V)
 {
     const plant_params_t *p = &pl->p;

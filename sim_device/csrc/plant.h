@@ -44,6 +44,7 @@ typedef struct {
     double theta_rad;
     double tau_load_Nm;
     int64_t count;           /* floor(theta * counts_per_rad): the encoder position of the shaft */
+    uint8_t locked;          /* the rotor is held (a stall fault): w = 0, the current as stuck */
 } plant_t;
 
 /* Gray sequence of the encoder channels (bit 1 = A, bit 0 = B) indexed by count mod 4: A leads B when
@@ -91,10 +92,17 @@ static inline double plant_free_omega(const plant_t *pl, double V)
 /* A step at rest or one in which w reaches 0 (stiction, reversal): the rare, costly case. */
 void plant_step_event(plant_t *pl, double V);
 
+/* A step with the rotor locked: w = 0, L di/dt = V - R i exactly. */
+void plant_step_locked(plant_t *pl, double V);
+
 /* Advance one step h_s with terminal voltage V held constant.  Inline: the turning shaft (friction
  * direction unchanged over the step) is the board's hot path, a few multiply-adds per axis. */
 static inline void plant_step(plant_t *pl, double V)
 {
+    if (pl->locked) {
+        plant_step_locked(pl, V);
+        return;
+    }
     double w0 = pl->omega_rad_s;
     if (w0 != 0.0) {
         const double x0[3] = {pl->i_A, w0, pl->theta_rad};
@@ -108,6 +116,27 @@ static inline void plant_step(plant_t *pl, double V)
     }
     plant_step_event(pl, V);
 }
+
+/* The winding's temperature: the two-body thermal model motor datasheets give (Faulhaber's
+ * Rth1 winding-housing, Rth2 housing-ambient, tau_w1 the winding's and tau_w2 the motor's time
+ * constants; maxon's the same):
+ *   C_w dT_w/dt = P - (T_w - T_h)/Rth1,    C_h dT_h/dt = (T_w - T_h)/Rth1 - (T_h - T_a)/Rth2,
+ *   C_w = tau_w1/Rth1, C_h = tau_w2/Rth2, P = i^2 R (the copper loss; R at its datasheet value,
+ * its rise with temperature left out).  Rth1 = 0: no model, the winding is at the ambient. */
+typedef struct {
+    double Rth1_K_per_W, Rth2_K_per_W, tau_w1_s, tau_w2_s;
+} plant_thermal_params_t;
+
+typedef struct {
+    plant_thermal_params_t p;
+    double T_w_C, T_h_C; /* winding, housing */
+} plant_thermal_t;
+
+/* At rest at T_C (winding and housing).  -1 if a parameter is negative or only some are 0. */
+int plant_thermal_init(plant_thermal_t *th, const plant_thermal_params_t *p, double T_C);
+/* dt_s at copper loss P_W and ambient T_amb_C: forward Euler (dt a control period, the time
+ * constants seconds: dt/tau < 1e-3). */
+void plant_thermal_step(plant_thermal_t *th, double P_W, double T_amb_C, double dt_s);
 
 /* The bare plant, for plant tests: a heap copy set up for step h_s (NULL if not physical). */
 plant_t *sim_plant_new(const plant_params_t *p, double h_s);

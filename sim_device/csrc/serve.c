@@ -4,6 +4,7 @@
 #include "serve.h"
 
 #include <errno.h>
+#include <math.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <time.h>
@@ -142,6 +143,13 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
             err = can_flush(b, &can);
         }
         uint64_t next_tick = (sim_board_steps(b) / steps_per_tick + 1) * steps_per_tick;
+        /* a paced or delayed answer becomes readable between ticks: wake for it */
+        double due_s = sim_board_tx_due_s(b);
+        if (due_s < (double)next_tick * h_s) {
+            double due_step = ceil(due_s / h_s);
+            if (due_step > (double)sim_board_steps(b))
+                next_tick = (uint64_t)due_step;
+        }
         double wait = pty_pace_wait_s(&pace, next_tick, h_s, SERVE_MAX_WAIT_S);
         struct timespec ts = {0, (long)(wait * 1e9)};
         /* No client on the pty: poll would report HUP at once, so leave it out for one wait

@@ -21,6 +21,10 @@ bool hal_test_eeprom_out_of_range;
 uint32_t hal_test_baud;
 uint32_t hal_test_baud_changes;
 uint16_t hal_test_baud_tx_len;
+int16_t hal_test_temperature_C[HAL_TEST_MAX_AXES];
+uint8_t hal_test_bridge_fault[HAL_TEST_MAX_AXES];
+uint8_t hal_test_reset_cause;
+uint8_t hal_test_restarted;
 
 void hal_test_reset(void)
 {
@@ -29,6 +33,11 @@ void hal_test_reset(void)
     memset(hal_test_current_mA, 0, sizeof hal_test_current_mA);
     hal_test_current_stale = false;
     hal_test_voltage_dV = 240;
+    for (int k = 0; k < HAL_TEST_MAX_AXES; k++)
+        hal_test_temperature_C[k] = 25;
+    memset(hal_test_bridge_fault, 0, sizeof hal_test_bridge_fault);
+    hal_test_reset_cause = HAL_RESET_POWER_ON;
+    hal_test_restarted = 0;
     hal_test_tx_clear();
     hal_test_can_clear();
     memset(hal_test_eeprom, 0xFF, sizeof hal_test_eeprom);
@@ -67,6 +76,27 @@ uint8_t hal_current_rounds(void)
 uint16_t hal_input_voltage_read_dV(void)
 {
     return hal_test_voltage_dV;
+}
+
+int16_t hal_temperature_read_C(uint8_t axis)
+{
+    return axis < HAL_TEST_MAX_AXES ? hal_test_temperature_C[axis] : 0;
+}
+
+uint8_t hal_bridge_fault(uint8_t axis)
+{
+    return axis < HAL_TEST_MAX_AXES ? hal_test_bridge_fault[axis] : 0;
+}
+
+uint8_t hal_reset_cause(void)
+{
+    return hal_test_reset_cause;
+}
+
+void hal_axis_restart(uint8_t axis)
+{
+    if (axis < 8u)
+        hal_test_restarted |= (uint8_t)(1u << axis);
 }
 
 void hal_uart_write(const uint8_t *data, uint16_t len)

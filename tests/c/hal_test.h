@@ -26,6 +26,10 @@ extern uint32_t hal_test_pwm_writes;                 /* hal_pwm_write calls sinc
 extern int16_t hal_test_current_mA[HAL_TEST_MAX_AXES];
 extern bool hal_test_current_stale; /* hal_current_rounds stays: no new current sample */
 extern uint16_t hal_test_voltage_dV;
+extern int16_t hal_test_temperature_C[HAL_TEST_MAX_AXES];
+extern uint8_t hal_test_bridge_fault[HAL_TEST_MAX_AXES];
+extern uint8_t hal_test_reset_cause;                 /* what hal_reset_cause answers */
+extern uint8_t hal_test_restarted;                   /* bit k: hal_axis_restart(k) was called */
 extern uint8_t hal_test_tx[HAL_TEST_TX_CAP];         /* UART bytes out since the last tx clear */
 extern uint16_t hal_test_tx_len;
 extern bool hal_test_tx_overflow;                    /* more than HAL_TEST_TX_CAP bytes queued */
@@ -39,7 +43,8 @@ extern uint32_t hal_test_baud;                       /* last hal_uart_set_baud, 
 extern uint32_t hal_test_baud_changes;
 extern uint16_t hal_test_baud_tx_len;                /* hal_test_tx_len at the last baud set */
 
-/* Blank board: no TX, erased EEPROM, zero current, 24.0 V supply, no baud set. */
+/* Blank board: no TX, erased EEPROM, zero current, 24.0 V supply, 25 degrees C, no bridge fault,
+ * a power-on reset, no baud set. */
 void hal_test_reset(void);
 /* Forget the UART bytes seen so far (keeps everything else). */
 void hal_test_tx_clear(void);

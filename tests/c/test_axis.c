@@ -62,13 +62,25 @@ static void factory_axis(axis_t *ax, axis_mode_t mode)
     axis_set_mode(ax, mode);
 }
 
-/* Factory axis with Profile Velocity / Acceleration set, torque on. */
+/* Factory axis with its Velocity Limit as given (0: no trajectory bound, a goal with no profile
+ * is a step), torque off. */
+static void limited_axis(axis_t *ax, axis_mode_t mode, int32_t vel_limit_cps)
+{
+    factory_axis(ax, mode);
+    axis_config_t cfg = ax->cfg;
+    cfg.vel_limit_cps = vel_limit_cps;
+    axis_configure(ax, &cfg);
+}
+
+/* Factory axis with Profile Velocity / Acceleration set, torque on, Velocity Limit at the item's
+ * maximum (the profile as given). */
 static void profiled_axis(axis_t *ax, axis_mode_t mode, uint32_t vel_cps, uint32_t acc_cps2)
 {
     factory_axis(ax, mode);
     axis_config_t cfg = ax->cfg;
     cfg.profile_vel_cps = vel_cps;
     cfg.profile_acc_cps2 = acc_cps2;
+    cfg.vel_limit_cps = 1000000;
     axis_configure(ax, &cfg);
     axis_set_torque(ax, true);
 }
@@ -139,11 +151,11 @@ TEST(axis_torque_off_gives_zero_in_every_mode)
 
 TEST(axis_position_mode_reaches_goal_with_factory_gains)
 {
-    /* step profile, 2048 counts (one motor turn): the PWM saturates positive, then the loop
-     * settles inside the in-position window */
+    /* a step (no profile, no trajectory bound), 2048 counts (one motor turn): the PWM saturates
+     * positive, then the loop settles inside the in-position window */
     axis_t ax;
     plant_t pl = {0};
-    factory_axis(&ax, AXIS_MODE_POSITION);
+    limited_axis(&ax, AXIS_MODE_POSITION, 0);
     axis_set_torque(&ax, true);
     axis_set_goal_position(&ax, 2048);
     CHECK_EQ_INT(axis_tick(&ax, DT), ax.cfg.pwm_limit);
@@ -530,7 +542,7 @@ TEST(axis_current_based_position_clamps_the_current_set_point)
 {
     axis_t ax;
     plant_t pl = {0};
-    factory_axis(&ax, AXIS_MODE_CURRENT_BASED_POSITION);
+    limited_axis(&ax, AXIS_MODE_CURRENT_BASED_POSITION, 1000000); /* the goal all but a step */
     axis_set_torque(&ax, true);
     axis_set_goal_current(&ax, -150); /* its magnitude is the clamp */
     axis_set_goal_position(&ax, -6000);

@@ -235,7 +235,7 @@ TEST(dxl_range_limit_access_errors)
     CHECK_EQ_INT(st[0].error, 0);
     CHECK_EQ_INT(st[0].n, CT_SIZE);
     CHECK_EQ_INT(st[0].params[CT_ADDR_TORQUE_ENABLE], 1);
-    CHECK_EQ_INT(st[0].params[66] | st[0].params[146], 0);
+    CHECK_EQ_INT(st[0].params[10] | st[0].params[66], 0);
 }
 
 TEST(dxl_crc_error_status_and_resync)

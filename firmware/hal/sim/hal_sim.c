@@ -75,6 +75,29 @@ uint16_t hal_input_voltage_read_dV(void)
     return current(__func__)->input_voltage_dV;
 }
 
+int16_t hal_temperature_read_C(uint8_t axis)
+{
+    sim_hal_t *hal = current(__func__);
+    return axis < SIM_HAL_MAX_AXES ? hal->temperature_C[axis] : 0;
+}
+
+uint8_t hal_bridge_fault(uint8_t axis)
+{
+    sim_hal_t *hal = current(__func__);
+    return axis < SIM_HAL_MAX_AXES ? hal->bridge_fault[axis] : 0;
+}
+
+uint8_t hal_reset_cause(void)
+{
+    return current(__func__)->reset_cause;
+}
+
+void hal_axis_restart(uint8_t axis)
+{
+    (void)axis; /* the virtual board's guards are the firmware's own: nothing is cut off */
+    (void)current(__func__);
+}
+
 void hal_uart_write(const uint8_t *data, uint16_t len)
 {
     sim_hal_t *hal = current(__func__);

@@ -30,6 +30,9 @@ typedef struct {
     int16_t current_mA[SIM_HAL_MAX_AXES]; /* current sense, set by the board from the plant */
     uint8_t current_rounds;               /* the board's samplings of current_mA, mod 256 */
     uint16_t input_voltage_dV;            /* supply sense, set by the board */
+    int16_t temperature_C[SIM_HAL_MAX_AXES]; /* winding temperature sense, set by the board */
+    uint8_t bridge_fault[SIM_HAL_MAX_AXES];  /* the bridges' fault lines, set by the board */
+    uint8_t reset_cause;                     /* HAL_RESET_*, set by the board before fw_init */
     uint32_t baud;                        /* link rate the firmware configured (bit/s) */
     /* UART TX queue (FIFO ring); the board drains it */
     uint8_t tx[SIM_HAL_TX_CAP];
