@@ -192,11 +192,13 @@ void axis_set_mode(axis_t *ax, axis_mode_t mode);
  * goal_position becomes the present position; off: PWM 0.  Refused while a Hardware Error bit
  * in cfg.shutdown_mask is set (until axis_init). */
 void axis_set_torque(axis_t *ax, bool on);
-/* Goals are ignored while stopped.  Position mode clamps the goal to [pos_min, pos_max].  In
- * the position modes every trajectory stays within Velocity Limit (the X series' "upper maximum
- * on the speed of generated trajectories"): Profile Velocity above it, or 0 (no profile), plans
- * at Velocity Limit, so a goal step becomes a move at Velocity Limit (at Profile Acceleration,
- * rectangular if 0); Velocity Limit 0 bounds nothing. */
+/* Goals are ignored while stopped.  Position mode clamps the goal to [pos_min, pos_max], and its
+ * plans (and axis_stop's) brake harder than Profile Acceleration where braking at it from the
+ * present velocity would carry the trajectory past a limit.  In the position modes every
+ * trajectory stays within Velocity Limit (the X series' "upper maximum on the speed of generated
+ * trajectories"): Profile Velocity above it, or 0 (no profile), plans at Velocity Limit, so a
+ * goal step becomes a move at Velocity Limit (at Profile Acceleration, rectangular if 0);
+ * Velocity Limit 0 bounds nothing. */
 void axis_set_goal_position(axis_t *ax, int32_t counts);
 void axis_set_goal_velocity(axis_t *ax, int32_t cps);
 void axis_set_goal_pwm(axis_t *ax, int16_t pwm);

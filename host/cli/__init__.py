@@ -51,6 +51,8 @@ COMMANDS: dict[str, CommandInfo] = {
                       "forward kinematics: joint angles (rad) -> end-effector xyz (m)"),
     "ik": CommandInfo("host.cli.kinematics", "Ik",
                       "inverse kinematics: end-effector xyz (m) -> joint angles (rad)"),
+    "plan": CommandInfo("host.cli.plan", "Plan",
+                        "plan a collision-free path on a map or for the arm (RRT, PRM, A*)"),
     "demo": CommandInfo("host.cli.demo", "Demo",
                         "move the emulated arm through a few Cartesian points"),
     "tune": CommandInfo("host.cli.tune", "Tune", "design position-loop gains (ZN, relay, pole "
@@ -58,6 +60,18 @@ COMMANDS: dict[str, CommandInfo] = {
     "emulate": CommandInfo("host.cli.emulate", "Emulate", "serve the virtual board on a pty"),
     "eds": CommandInfo("host.cli.eds", "Eds",
                        "write the axis' CANopen EDS (CiA 306) to stdout or a file"),
+    "sniff": CommandInfo("host.cli.sniff", "Sniff",
+                         "decode every packet and CAN frame between a program and a device"),
+    "proxy": CommandInfo("host.cli.proxy", "Proxy",
+                         "a pty in front of a device that records its traffic to a trace"),
+    "replay": CommandInfo("host.cli.replay", "Replay",
+                          "replay a recorded trace and compare the answers"),
+    "impedance": CommandInfo("host.cli.impedance", "Impedance",
+                             "move the end effector under impedance control (Current mode)"),
+    "teach": CommandInfo("host.cli.teach", "Teach",
+                         "teach by hand: record points where the arm rests, play them back"),
+    "study": CommandInfo("host.cli.study", "Study",
+                         "run a study (teach, bees, energy, montecarlo): its figures, plots"),
 }
 
 

@@ -7,10 +7,18 @@ Prints `serial: <path>` as its first stdout line, makes --link a symlink to it, 
 firmware (Dynamixel Protocol 2.0, IDs 1..N) in real time until SIGINT or SIGTERM; then it removes
 the link and exits 0.
 
+With --robot and --hand NAME|FILE a virtual hand (sim_device/hand.py; built-in: seed000, seed 000's
+teach scenario) takes hold of the arm's end effector its start_s after the emulator starts and
+moves it through its points, in step with the plant: run `hilbridge teach record` against it.
+
 With --can [HOST:]PORT the same firmware is also a CANopen CiA 402 bus (node IDs 1..N) served as a
 socketcand server on loopback HOST (default 127.0.0.1; PORT 0 picks a free one), announced as the
 second line `can: socketcand HOST:PORT channel NAME`; python-can's `socketcand` interface connects
 to it unmodified, several clients at once, each seeing every frame the others and the board send.
+
+With --trace FILE every packet on the pty (and every frame on the CAN bus) is recorded, decoded,
+as JSON lines (`hilbridge sniff --file FILE` prints it, `hilbridge replay FILE` sends it again);
+the `serial:` pty is then a recording proxy's, in front of the emulator's own.
 """
 
 from __future__ import annotations
@@ -116,7 +124,29 @@ def _axes_board(args):
 def _make_board(args):
     if args.tier == "avr":
         _check_avr(args)
-    return _robot_board(args) if args.robot else _axes_board(args)
+    if args.hand is not None and (not args.robot or args.tier != "native"):
+        raise UsageError("--hand needs --robot with an arm on the native tier")
+    board, label = _robot_board(args) if args.robot else _axes_board(args)
+    if args.hand is not None:
+        try:
+            label += _attach_hand(board, args.hand)
+        except BaseException:
+            board.close()
+            raise
+    return board, label
+
+
+def _attach_hand(board, name: str) -> str:
+    """The virtual hand of --hand on the board; what to say of it."""
+    from sim_device.hand import HandError, load_hand
+
+    try:
+        hand = load_hand(name)
+        board.attach_hand(hand)
+    except (HandError, ValueError) as exc:
+        raise HilbridgeError(f"--hand {name}: {exc}") from None
+    return (f"; hand {hand.name}: takes hold at {hand.start_s:g} s, {len(hand.points_m)} "
+            f"points, done at {hand.duration_s:g} s")
 
 
 def _can_address(text: str) -> tuple[str, int]:
@@ -181,6 +211,28 @@ def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
         board.close()
 
 
+# the CAN tap shares the interpreter with the CAN hub: it takes its frames in batches
+# (host.wire.trace.CanTap)
+TRACE_CAN_BATCH_S = 0.02
+
+
+def _start_trace(path: str, port: str, can_bus):
+    """A recording proxy in front of the emulator's pty (and a tap on its CAN bus) writing the
+    trace at path; (the recorder, the proxy's pty)."""
+    from host.wire.proxy import RecordingProxy
+
+    recorder = RecordingProxy(port, trace=path, source=PROG)
+    proxy_port = recorder.start()
+    if can_bus is not None:  # the hub relays every frame to a joined virtual bus: tap its channel
+        import can
+
+        channel = f"hilbridge-trace-{os.getpid()}"
+        can_bus.join_virtual(channel)
+        tap_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        recorder.watch_can(tap_bus, own=True, batch_s=TRACE_CAN_BATCH_S)
+    return recorder, proxy_port
+
+
 class Emulate(Command):
     description = __doc__
     raw_description = True
@@ -196,6 +248,9 @@ class Emulate(Command):
                             "drives (IDs 1..N), coupled through its arm's dynamics when it has DH "
                             "rows (built-ins: seed3dof, faraman-ac2, faraman-at2, "
                             "hilbridge-3axis)")
+        p.add_argument("--hand", metavar="NAME|FILE",
+                       help="with --robot: a virtual hand moves the arm's end effector (built-in: "
+                            "seed000)")
         p.add_argument("--list-motors", action="store_true",
                        help="list the drive presets and exit")
         p.add_argument("--link", help="also make this path a symlink to the pty")
@@ -212,6 +267,10 @@ class Emulate(Command):
                             "(0: free)")
         p.add_argument("--can-channel", default="can0", metavar="NAME",
                        help="the socketcand channel (bus name) clients open (default can0)")
+        p.add_argument("--trace", metavar="FILE",
+                       help="record every packet (and, with --can, every CAN frame) decoded, as "
+                            "JSON lines in FILE (see `hilbridge sniff`); the pty printed is then "
+                            "a recording proxy's in front of the emulator's own")
 
     def run(self, args) -> int:
         if args.list_motors:
@@ -231,7 +290,10 @@ class Emulate(Command):
             from sim_device.avr.serve import AvrPtyServer as PtyServer
         server = PtyServer(board, can=can_bus) if can_bus is not None else PtyServer(board)
         port = server.start()
+        recorder = None
         try:
+            if args.trace:
+                recorder, port = _start_trace(args.trace, port, can_bus)
             if args.link:
                 _make_link(args.link, port)
             print(f"serial: {port}", flush=True)
@@ -242,8 +304,12 @@ class Emulate(Command):
                   f"control {1.0 / board.tick_s:g} Hz, physics step {board.step_s * 1e6:g} us",
                   flush=True)
             while not stop.wait(0.5):
-                if not server.running:
+                if not server.running or (recorder is not None and not recorder.running):
                     break
         finally:
+            if recorder is not None:
+                recorder.stop()
             _shutdown(server, board, args.link, port, can_bus)
+        if recorder is not None and recorder.error is not None:
+            raise HilbridgeError(f"--trace {args.trace}: {recorder.error}")
         return 0
