@@ -236,8 +236,7 @@ def through_points(dev: Device, chain: SerialChain, points: Sequence, *, segment
                 line, q_samples = cartesian_line(chain, q_now, target, "quintic",
                                                  segment_s * factor, rate_hz)
                 if log is not None:
-                    log(f"step {step}: {segment_s:g} s stretched to {segment_s * factor:.2f} s: "
-                        f"{who}")
+                    log(f"  its {segment_s:g} s stretched to {segment_s * factor:.2f} s: {who}")
         except ValueError as exc:
             raise HilbridgeError(f"point {step}: {exc}") from None
         res = stream(dev, robot, line.t, q_samples, tol_counts, timeout_s)
