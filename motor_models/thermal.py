@@ -36,17 +36,3 @@ class ThermalParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"ThermalParams: {name} must be > 0, got {value}")
-
-    def steady_winding_C(self, P_W: float, T_ambient_C: float) -> float:
-        """The winding's temperature at a constant loss P_W."""
-        return T_ambient_C + P_W * (self.Rth1_K_per_W + self.Rth2_K_per_W)
-
-
-def thermal_update(t, x, u, params: ThermalParams):
-    """dx/dt for x = [T_w, T_h] (deg C), u = [P_W, T_ambient_C] (module docstring)."""
-    T_w, T_h = x
-    P, T_a = u
-    q_wh = (T_w - T_h) / params.Rth1_K_per_W
-    q_ha = (T_h - T_a) / params.Rth2_K_per_W
-    return [(P - q_wh) * params.Rth1_K_per_W / params.tau_w1_s,
-            (q_wh - q_ha) * params.Rth2_K_per_W / params.tau_w2_s]

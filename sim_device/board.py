@@ -147,6 +147,12 @@ class LockstepBoard:
             raise RuntimeError("the fault seed is set before the first fault")
         self.fault_seed = seed
 
+    def set_fault_seed(self, seed: int) -> None:
+        """Every fault's random draws from seed; before the first fault is added."""
+        if self.faults:
+            raise ValueError("the fault seed is set before the first fault")
+        self._init_faults(seed)
+
     def add_fault(self, fault: str | Fault) -> Fault:
         """Schedule a fault (a SPEC string or a Fault; sim_device/faults.py) from now on;
         ValueError naming what the board cannot take."""

@@ -72,6 +72,9 @@ def test_list_motors():
     (["--axes", "two"], "--axes"),
     (["--motor", "no-such-motor"], "no-such-motor"),
     (["--physics-dt-us", "0"], "physics_dt"),
+    (["--fault", "bogus"], "unknown kind 'bogus'"),
+    (["--fault", "stall:5"], "ID 5"),
+    (["--fault", "unplug@1+1"], "not served yet"),
 ])
 def test_bad_arguments_give_one_line(args, expected):
     run = _hilbridge(*args)

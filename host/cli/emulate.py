@@ -121,6 +121,24 @@ def _axes_board(args):
         raise UsageError(str(exc)) from None
 
 
+def _add_faults(board, args) -> None:
+    """--fault-seed, then each --fault into the board's schedule (sim_device/faults.py)."""
+    if not args.fault:
+        return
+    from sim_device.faults import PTY_KINDS, parse_fault
+
+    board.set_fault_seed(args.fault_seed)
+    for spec in args.fault:
+        try:
+            fault = parse_fault(spec)
+            if fault.kind in PTY_KINDS:
+                raise ValueError(f"fault {spec}: {fault.kind} is not served yet (docs/faults.md)")
+            board.add_fault(fault)
+        except ValueError as exc:
+            board.close()
+            raise UsageError(f"--fault: {exc}") from None
+
+
 def _make_board(args):
     if args.tier == "avr":
         _check_avr(args)
@@ -198,7 +216,8 @@ def _remove_link(link: str, port: str) -> None:
         pass
 
 
-def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
+def _shutdown(server, board, link: str | None, port: str, can_bus=None,
+              fault_log: bool = False) -> None:
     try:
         server.stop()
     except OSError as exc:
@@ -208,6 +227,9 @@ def _shutdown(server, board, link: str | None, port: str, can_bus=None) -> None:
             can_bus.stop()
         if link:
             _remove_link(link, port)
+        if fault_log:  # the server has stopped: the log is the board's alone now
+            for event in board.fault_events():
+                print(f"fault: {event}", file=sys.stderr)
         board.close()
 
 
@@ -267,6 +289,11 @@ class Emulate(Command):
                             "(0: free)")
         p.add_argument("--can-channel", default="can0", metavar="NAME",
                        help="the socketcand channel (bus name) clients open (default can0)")
+        p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                       help="a fault on purpose, KIND[:ID][=VALUE][@START[+DURATION]] (repeat; "
+                            "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1")
+        p.add_argument("--fault-seed", type=int, default=0, metavar="N",
+                       help="the faults' random draws from this seed (default 0)")
         p.add_argument("--trace", metavar="FILE",
                        help="record every packet (and, with --can, every CAN frame) decoded, as "
                             "JSON lines in FILE (see `hilbridge sniff`); the pty printed is then "
@@ -282,6 +309,7 @@ class Emulate(Command):
             signal.signal(sig, lambda *_: stop.set())
         board, label = _make_board(args)
         try:
+            _add_faults(board, args)
             can_bus = _start_can(args)
         except BaseException:
             board.close()
@@ -309,7 +337,7 @@ class Emulate(Command):
         finally:
             if recorder is not None:
                 recorder.stop()
-            _shutdown(server, board, args.link, port, can_bus)
+            _shutdown(server, board, args.link, port, can_bus, fault_log=bool(args.fault))
         if recorder is not None and recorder.error is not None:
             raise HilbridgeError(f"--trace {args.trace}: {recorder.error}")
         return 0

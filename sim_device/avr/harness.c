@@ -1075,7 +1075,10 @@ int hb_avr_add_fault(hb_avr_t *b, const sim_fault_t *f)
         return -1;
     if (b->arm && f->kind == SIM_FAULT_STALL)
         return -2;
-    return sim_faults_add(&b->faults, f);
+    int err = sim_faults_add(&b->faults, f);
+    if (err == 0) /* (as board.c) */
+        sim_faults_update(&b->faults, board_s(b));
+    return err;
 }
 
 int hb_avr_fault_event(hb_avr_t *b, sim_fault_event_t *out)

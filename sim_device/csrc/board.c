@@ -677,7 +677,10 @@ int sim_board_add_fault(sim_board_t *b, const sim_fault_t *f)
         return -1;
     if (b->arm && f->kind == SIM_FAULT_STALL)
         return -2; /* the arm's joints move together: csrc/arm.h has no locked joint */
-    return sim_faults_add(&b->faults, f);
+    int err = sim_faults_add(&b->faults, f);
+    if (err == 0) /* a fault from now on acts now, not at the next tick */
+        sim_faults_update(&b->faults, now_s(b));
+    return err;
 }
 
 int sim_board_fault_event(sim_board_t *b, sim_fault_event_t *out)
