@@ -218,11 +218,25 @@ class DynamixelClient:
         """One SYNC_READ; the devices answer in the order of ids."""
         return self._sync_read(tuple(ids), address, length, None)
 
+    def sync_read_request(self, ids: Iterable[int], address: int, length: int) -> None:
+        """The SYNC_READ instruction alone; sync_read_answers collects its answers. A host on
+        several buses sends each bus its request before waiting for any answer, so the buses'
+        exchanges overlap as they do on separate wires."""
+        self._sync_read_send(tuple(ids), address, length)
+
+    def sync_read_answers(self, ids: Iterable[int], length: int) -> dict[int, bytes]:
+        """The answers to the last sync_read_request, in the order of ids."""
+        return self._sync_read_collect(tuple(ids), length, None)
+
     def _sync_read(
         self, ids: tuple[int, ...], address: int, length: int, signed: bool | None
     ) -> dict:
         """The SYNC_READ of ids: {id: its `length` bytes}, or the int they hold (little endian)
         unless signed is None. Every answer is asked for in one read."""
+        self._sync_read_send(ids, address, length)
+        return self._sync_read_collect(ids, length, signed)
+
+    def _sync_read_send(self, ids: tuple[int, ...], address: int, length: int) -> None:
         key = (address, length, ids)
         packet = self._sync_reads.get(key)
         if packet is None:  # a control loop asks the same IDs for the same bytes: built once
@@ -235,6 +249,8 @@ class DynamixelClient:
         self._write(packet)  # which leaves the parser empty
         if self._held:
             self._flush()
+
+    def _sync_read_collect(self, ids: tuple[int, ...], length: int, signed: bool | None) -> dict:
         parser, out, n = self.parser, {}, len(ids)
         # the answers of all, asked for in one read (fewer bytes only after the reply timeout);
         # C takes them while they are fine; the loop below has the waits, the late and the errors
