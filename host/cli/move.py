@@ -23,6 +23,10 @@ kept --clearance m from every obstacle (the margin the tracking error may eat), 
 (planner, waypoints, planned clearance) and the smallest clearance of the joints the device
 reported along the stream (measured_min_clearance_m); a reported pose in an obstacle is exit 1.
 
+move and path keep within the joints' Velocity Limit (44), read from the device: a plan that
+needs more is stretched in time, and a line on stderr says by how much (host/arm/motion.py; a
+`step` profile is left a step: the firmware makes it a move at Velocity Limit).
+
 path runs a point sequence through the same stream: a CSV with a header t,x,y,z (s, m) or a TOML
 file of [[point]] tables {t = 1.0, xyz = [x, y, z]}, as the seeds' point tables. The arm starts
 from where it is at t = 0 (a first point at t = 0 is reached after --lead-in seconds), moves along
@@ -38,6 +42,8 @@ file or robot description), 2 for a bad command line.
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -47,9 +53,11 @@ from host.arm.motion import (
     StreamResult,
     cartesian_samples,
     choose_solution,
+    limit_stretch,
     present_q,
     run_path,
     stream,
+    velocity_limits,
 )
 from host.arm.points import read_points
 from host.arm.trajectory import PROFILES, joint_move
@@ -219,12 +227,22 @@ class Move(Command):
             if args.avoid:
                 arm_plan, traj = self._avoiding(chain, q_now, target, q_goal, args)
                 t, q_samples, duration = traj.t, traj.values, float(traj.t[-1])
-            elif args.line:
-                line, q_samples = self._line(chain, q_now, target, duration, args)
-                t = line.t
             else:
-                traj = joint_move(args.profile, q_now, q_goal, duration, args.rate)
-                t, q_samples = traj.t, traj.values
+                t, q_samples = self._plan(chain, q_now, q_goal, target, duration, args)
+            factor, who = limit_stretch(desc, t, q_samples, velocity_limits(dev, desc))
+            if factor > 1.0 and args.profile != "step":  # (a step stays one: the firmware's)
+                stretched = math.ceil(duration * factor * args.rate) / args.rate  # whole samples
+                if args.avoid:
+                    from host.arm.planning import joint_trajectory
+
+                    traj = joint_trajectory(arm_plan.path, args.rate, args.profile,
+                                            duration_s=stretched)
+                    t, q_samples = traj.t, traj.values
+                else:
+                    t, q_samples = self._plan(chain, q_now, q_goal, target, stretched, args)
+                print(f"hilbridge move: {duration:g} s stretched to {stretched:.2f} s: {who}",
+                      file=sys.stderr)
+                duration = stretched
             res = stream(dev, desc, t, q_samples, args.tol, args.timeout)
         summary = _summary(chain, target, res, duration)
         if arm_plan is not None:
@@ -255,12 +273,19 @@ class Move(Command):
         return arm_plan, traj
 
     @staticmethod
-    def _line(chain, q_now, target, duration, args):
+    def _plan(chain, q_now, q_goal, target, duration_s: float, args):
+        """Times and joint samples of the move over duration_s: along the line (--line) or in
+        joint space."""
+        if not args.line:
+            traj = joint_move(args.profile, q_now, q_goal, duration_s, args.rate)
+            return traj.t, traj.values
         try:
-            return cartesian_samples(chain, q_now, [0.0, duration],
-                                     [chain.position(q_now), target], args.profile, args.rate)
+            line, q_samples = cartesian_samples(chain, q_now, [0.0, duration_s],
+                                                [chain.position(q_now), target], args.profile,
+                                                args.rate)
         except ValueError as exc:  # a sample the arm cannot reach
             raise HilbridgeError(f"--line: {exc}") from None
+        return line.t, q_samples
 
 
 class FollowPath(Command):
@@ -285,7 +310,9 @@ class FollowPath(Command):
         with _connect(args, desc) as dev:
             res, duration = run_path(dev, chain, desc, times, points, profile=args.profile,
                                      rate_hz=args.rate, lead_in_s=args.lead_in,
-                                     tol_counts=args.tol, timeout_s=args.timeout)
+                                     tol_counts=args.tol, timeout_s=args.timeout,
+                                     log=lambda line: print(f"hilbridge path: {line}",
+                                                            file=sys.stderr))
         out = Path(args.out)
         plot_path(out, chain, res, points, f"hilbridge path {Path(args.file).name}: "
                                            f"{chain.name}, {args.profile}")

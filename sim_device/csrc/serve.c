@@ -3,6 +3,7 @@
 #include "serve.h"
 
 #include <errno.h>
+#include <math.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -144,6 +145,13 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
             err = can_flush(b, &can);
         }
         uint64_t next_tick = (sim_board_steps(b) / steps_per_tick + 1) * steps_per_tick;
+        /* a paced or delayed answer becomes readable between ticks: wake for it */
+        double due_s = sim_board_tx_due_s(b);
+        if (due_s < (double)next_tick * h_s) {
+            double due_step = ceil(due_s / h_s);
+            if (due_step > (double)sim_board_steps(b))
+                next_tick = (uint64_t)due_step;
+        }
         if (err == 0) {
             err = pty_alarm_before(&alarm, pty_pace_due_s(&pace, next_tick, h_s), pty_now_s(),
                                    SERVE_MAX_WAIT_S, alarm_revents != 0);
