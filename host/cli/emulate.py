@@ -41,6 +41,9 @@ from host.errors import HilbridgeError, RobotDescriptionError, UsageError
 from host.robot import load_description
 
 PROG = "hilbridge emulate"
+# the native board's default: the three-joint arm most users drive (the board hosts up to
+# FW_MAX_AXES, 6 since the dual-arm study's 6-axis boards)
+DEFAULT_AXES = 3
 
 
 def _one_line_error(self: argparse.ArgumentParser, message: str) -> None:
@@ -171,7 +174,7 @@ def _axes_board(args):
         from sim_device.board import Board
         from sim_device.native import FW_MAX_AXES
 
-        axes = args.axes if args.axes is not None else FW_MAX_AXES
+        axes = args.axes if args.axes is not None else DEFAULT_AXES
         if not 1 <= axes <= FW_MAX_AXES:
             raise UsageError(f"--axes must be 1..{FW_MAX_AXES} (FW_MAX_AXES), got {axes}")
 
@@ -183,6 +186,24 @@ def _axes_board(args):
         return make(), preset.name
     except ValueError as exc:  # the axes, rate or step the board's config refuses
         raise UsageError(str(exc)) from None
+
+
+def _add_faults(board, args) -> None:
+    """--fault-seed, then each --fault into the board's schedule (sim_device/faults.py)."""
+    if not args.fault:
+        return
+    from sim_device.faults import PTY_KINDS, parse_fault
+
+    board.set_fault_seed(args.fault_seed)
+    for spec in args.fault:
+        try:
+            fault = parse_fault(spec)
+            if fault.kind in PTY_KINDS:
+                raise ValueError(f"fault {spec}: {fault.kind} is not served yet (docs/faults.md)")
+            board.add_fault(fault)
+        except ValueError as exc:
+            board.close()
+            raise UsageError(f"--fault: {exc}") from None
 
 
 def _make_board(args):
@@ -274,6 +295,9 @@ def _shutdown(server, board, args, port: str, can_bus=None) -> None:
             can_bus.stop()
         if args.link:
             _remove_link(args.link, port)
+        if args.fault:  # the server has stopped: the log is the board's alone now
+            for event in board.fault_events():
+                print(f"fault: {event}", file=sys.stderr)
         try:
             _save_eeprom(args, board)
         finally:
@@ -320,8 +344,8 @@ class Emulate(Command):
         # argparse's own errors print the usage too; this command promises one line.
         p.error = types.MethodType(_one_line_error, p)
         p.add_argument("--axes", type=int,
-                       help="axes = Dynamixel IDs 1..N (default and most: the firmware's "
-                            "FW_MAX_AXES, 3; on --tier avr the board's: Mega 3, Uno 2)")
+                       help=f"axes = Dynamixel IDs 1..N (default {DEFAULT_AXES}, most the "
+                            "firmware's FW_MAX_AXES, 6; on --tier avr the board's: Mega 3, Uno 2)")
         p.add_argument("--motor", default="seed004", help="drive preset (see --list-motors)")
         p.add_argument("--robot", metavar="NAME|FILE",
                        help="serve a robot description instead of --axes/--motor: its joints' "
@@ -360,6 +384,11 @@ class Emulate(Command):
         p.add_argument("--eeprom", metavar="FILE",
                        help="power on with the EEPROM saved in FILE (if it exists), save it "
                             "there on exit")
+        p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                       help="a fault on purpose, KIND[:ID][=VALUE][@START[+DURATION]] (repeat; "
+                            "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1")
+        p.add_argument("--fault-seed", type=int, default=0, metavar="N",
+                       help="the faults' random draws from this seed (default 0)")
         p.add_argument("--trace", metavar="FILE",
                        help="record every packet (and, with --can, every CAN frame) decoded, as "
                             "JSON lines in FILE (see `hilbridge sniff`); the pty printed is then "
@@ -376,6 +405,7 @@ class Emulate(Command):
         board, label = _make_board(args)
         label += _models_label(board)  # read before the serving thread owns the board
         try:
+            _add_faults(board, args)
             can_bus = _start_can(args)
         except BaseException:
             board.close()
