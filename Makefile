@@ -2,7 +2,7 @@
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
-NATIVE_SOURCES := $(wildcard firmware/core/*.[ch] firmware/core/*.def firmware/hal/*.h firmware/hal/sim/*.[ch] sim_device/csrc/*.[ch] host/csrc/*.[ch] motor_models/csrc/*.[ch])
+NATIVE_SOURCES := $(wildcard firmware/core/*.[ch] sim_device/avr/*.[ch] firmware/core/*.def firmware/hal/*.h firmware/hal/sim/*.[ch] sim_device/csrc/*.[ch] host/csrc/*.[ch] motor_models/csrc/*.[ch])
 STAMP := $(VENV)/.hilbridge-installed
 BENCH_STAMP := $(VENV)/.hilbridge-bench-installed
 # The versions the suite last passed on (make lock refreshes it); pyproject.toml keeps ranges.
@@ -35,8 +35,12 @@ $(BENCH_STAMP): $(STAMP)
 	$(PIP_INSTALL) -e '.[dev,bench]'
 	touch $@
 
+# Two workers (pytest-xdist) on the two cores of the machines CI runs on; a file's tests stay on
+# one worker (--dist loadfile), so its module fixtures (C builds, emulators) start once.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-numeric: $(STAMP)
 	$(PY) -m pytest -q $(NUMERIC_TESTS)
@@ -99,8 +103,8 @@ $(SKETCH_DIR)/hilbridge.ino: $(SKETCH_SRC)
 AVR_SIM_LIB := build/avr/libhbavr.so
 avr-sim: $(AVR_SIM_LIB)
 # the same plant and arm sources as the native tier (sim_device/csrc, motor_models/csrc)
-AVR_SIM_SOURCES := sim_device/avr/harness.c sim_device/csrc/plant.c sim_device/csrc/arm.c \
-    sim_device/csrc/pty_io.c sim_device/csrc/faults.c $(wildcard motor_models/csrc/*.c)
+# one list of sources for this target and for setup.py's extension: sim_device/avr/build_config.py
+AVR_SIM_SOURCES := $(shell $(PYTHON) sim_device/avr/build_config.py)
 $(AVR_SIM_LIB): $(AVR_SIM_SOURCES) sim_device/avr/harness.h sim_device/csrc/plant.h \
     sim_device/csrc/arm.h sim_device/csrc/pty_io.h sim_device/csrc/faults.h \
     $(wildcard motor_models/csrc/*.h)

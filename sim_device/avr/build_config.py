@@ -21,7 +21,7 @@ SYSTEM_INCLUDE_DIRS = ("/usr/include", "/usr/local/include")
 
 # The harness and the plant it shares with the native tier, relative to the source tree's root.
 SOURCES = ("sim_device/avr/harness.c", "sim_device/csrc/plant.c", "sim_device/csrc/arm.c",
-           "sim_device/csrc/pty_io.c")
+           "sim_device/csrc/pty_io.c", "sim_device/csrc/faults.c")
 SOURCE_GLOBS = ("motor_models/csrc/*.c",)
 INCLUDE_DIRS = ("sim_device/csrc", "motor_models/csrc")
 COMPILE_ARGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
@@ -52,3 +52,7 @@ def sources(root: Path) -> list[str]:
     """The harness's C sources, relative to root, in a stable order."""
     globbed = sorted(str(p.relative_to(root)) for g in SOURCE_GLOBS for p in root.glob(g))
     return [*SOURCES, *globbed]
+
+
+if __name__ == "__main__":  # the Makefile's avr-sim target takes its source list from here
+    print(" ".join(sources(Path(__file__).resolve().parents[2])))
