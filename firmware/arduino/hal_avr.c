@@ -686,7 +686,7 @@ static uint8_t ee_data[EE_QUEUE];
 static volatile uint8_t ee_head, ee_len; /* the ISR takes from ee_head, the loop appends */
 
 /* Start the next queued write that changes its cell; with none left, stop the ready interrupt
- * (it fires for as long as the EEPROM is idle).  Interrupts off. */
+ * (it fires for as long as the EEPROM is idle).  Interrupts off, or on in the ready ISR. */
 static void ee_next(void)
 {
     while (ee_len != 0u) {
@@ -698,8 +698,11 @@ static void ee_next(void)
         EECR |= _BV(EERE);
         if (EEDR != d) {
             EEDR = d;
-            EECR |= _BV(EEMPE); /* then EEPE within 4 cycles */
-            EECR |= _BV(EEPE);
+            ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+            {
+                EECR |= _BV(EEMPE); /* then EEPE within 4 cycles */
+                EECR |= _BV(EEPE);
+            }
             EECR |= _BV(EERIE);
             return;
         }
@@ -707,8 +710,14 @@ static void ee_next(void)
     EECR &= (uint8_t)~_BV(EERIE);
 }
 
+/* The scan for the next changed cell may pass many unchanged ones: it runs with interrupts on, so
+ * the UART's receive ISR never waits on it (the USART holds two bytes: 20 us at 1 Mbit/s).  The
+ * ready interrupt is off meanwhile (it fires while the EEPROM is idle), so it cannot nest; the
+ * loop, the queue's other user, runs only after this returns. */
 ISR(EE_READY_vect)
 {
+    EECR &= (uint8_t)~_BV(EERIE);
+    sei();
     ee_next();
 }
 
