@@ -4,7 +4,6 @@ keeps a board's settings across emulator runs (ID and profile)."""
 
 from __future__ import annotations
 
-import dataclasses
 import struct
 import subprocess
 import sys
@@ -12,7 +11,6 @@ import sys
 import pytest
 
 from host.tools import gen_compat
-from motor_models.presets import get_drive
 from sim_device.board import Board
 from sim_device.compat import (
     config_models,
@@ -52,17 +50,6 @@ def test_config_record_round_trips_and_damage_is_native():
     assert config_models(image, 2) == ["xm430-w350", None]
 
 
-def _drive_at(supply_V: float):
-    """seed004 on a supply of supply_V: a profile's board reports its supply against the model's
-    Max/Min Voltage Limit (32, 34; safety's supervision), and an X-series servo on a supply out
-    of them answers with the alert bit (Input Voltage Error); 24 V is above the XM430's 16 V."""
-    drive = get_drive("seed004")
-    return dataclasses.replace(drive, motor=dataclasses.replace(drive.motor, V_supply_V=supply_V))
-
-
-XM430_DRIVE = _drive_at(12.0)  # the XM430-W350's recommended supply
-
-
 def _read(board, dxl_id, addr, size, signed=False) -> int:
     st = board.transact(packet(dxl_id, READ, struct.pack("<HH", addr, size)))
     assert st[8] == 0, st
@@ -80,7 +67,7 @@ def test_board_presents_the_model_per_axis_and_native_elsewhere():
 def test_position_is_4096_per_output_revolution():
     """A goal of a quarter turn (1024) moves the shaft a quarter of its counts per revolution
     (seed004: 2048 counts, 1:1): 512 counts; Present Position reads it back in 4096ths."""
-    with Board(axes=1, motor=XM430_DRIVE, models=["xm430-w350"]) as board:
+    with Board(axes=1, models=["xm430-w350"]) as board:
         board.transact(packet(1, WRITE, struct.pack("<HB", TORQUE_ENABLE, 1)))
         board.transact(packet(1, WRITE, struct.pack("<Hi", GOAL_POSITION, 1024)))
         board.step(2.0)
@@ -192,7 +179,7 @@ def test_saved_eeprom_brings_back_id_and_profile_on_either_tier(tier):
             pytest.skip(why)
     else:
         make = Board
-    with make(axes=2, motor=XM430_DRIVE, models=["xm430-w350", "xl330-m288"]) as board:
+    with make(axes=2, models=["xm430-w350", "xl330-m288"]) as board:
         assert board.transact(packet(1, WRITE, struct.pack("<HB", ID, 5)), 0.5)[8] == 0
         board.step(0.05)
         image = board.eeprom()

@@ -394,14 +394,30 @@ void fw_fault(fw_t *fw, uint8_t axes, uint8_t bits)
     }
 }
 
+/* Whether the supply dV is outside axis table t's Min/Max Voltage Limit (32, 34).  A profile's
+ * limits are the presented model's (an XM430's 9.5..16 V, an XL330's 3.5..7 V), not the
+ * board's: its supply is checked against hilbridge's own factory limits, which its bridges take. */
+static bool supply_out_of_limits(const ct_t *t, uint16_t dV)
+{
+    uint32_t lo = ct_get(t, CT_ADDR_MIN_VOLTAGE_LIMIT, CT_LEN_MIN_VOLTAGE_LIMIT);
+    uint32_t hi = ct_get(t, CT_ADDR_MAX_VOLTAGE_LIMIT, CT_LEN_MAX_VOLTAGE_LIMIT);
+#ifndef FW_NO_PROFILES
+    ct_item_t it;
+    if (xs_active(t)) {
+        lo = ct_item_at(CT_ADDR_MIN_VOLTAGE_LIMIT, &it) ? (uint32_t)it.def : lo;
+        hi = ct_item_at(CT_ADDR_MAX_VOLTAGE_LIMIT, &it) ? (uint32_t)it.def : hi;
+    }
+#endif
+    return dV < lo || dV > hi;
+}
+
 void fw_supervise(fw_t *fw)
 {
     uint16_t dV = hal_input_voltage_read_dV();
     for (uint8_t k = 0; k < fw->n_axes; k++) {
         const ct_t *t = &fw->table[k];
         uint8_t bits = 0u;
-        if (dV < ct_get(t, CT_ADDR_MIN_VOLTAGE_LIMIT, CT_LEN_MIN_VOLTAGE_LIMIT) ||
-            dV > ct_get(t, CT_ADDR_MAX_VOLTAGE_LIMIT, CT_LEN_MAX_VOLTAGE_LIMIT))
+        if (supply_out_of_limits(t, dV))
             bits |= AXIS_HW_ERR_INPUT_VOLTAGE;
         if (hal_temperature_read_C(k) > (int16_t)t->image[CT_ADDR_TEMPERATURE_LIMIT])
             bits |= AXIS_HW_ERR_OVERHEATING;
