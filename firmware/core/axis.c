@@ -403,7 +403,9 @@ static int32_t axis_cascade(axis_t *ax, float dt_s)
     int32_t i_q8 = axis_current_q8(ax, ff);
     int32_t meas;
     int32_t e = axis_position_setpoint(ax, &meas) - meas;
-    int32_t v_max = ax->cfg.vel_limit_cps * (1L << AXIS_PID_Q); /* <= 2^28 */
+    /* Velocity Limit 0 bounds nothing, as in the profile (axis_profile_vmax); else <= 2^28 */
+    int32_t lim = ax->cfg.vel_limit_cps;
+    int32_t v_max = lim > 0 ? lim * (1L << AXIS_PID_Q) : INT32_MAX;
     int32_t v_sp = clamp_i32(pid_mul(e, &ax->pos_pid.c_kp) + ax->profile.vel_q8, -v_max, v_max);
     if (ax->cbp_preload) {
         /* the first tick after a restart: i* starts at the sensed i.  The shaft may be turning

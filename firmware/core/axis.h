@@ -63,7 +63,7 @@ enum {
  * that the sum stays within the PWM limit and the integrator winds up at neither end).
  *
  * Current-based Position (5) is the cascade of seed 004 Fig. 3: position -> velocity -> current.
- *   v* = Kpp*(x_profile - x) + v_profile           clamped to +-Velocity Limit
+ *   v* = Kpp*(x_profile - x) + v_profile           clamped to +-Velocity Limit (0: unbounded)
  *   i* = Kvp*(v* - v) + Kvi*integral(v* - v)       clamped to +-|Goal Current|
  *   u  = Kip*(i* - i) + Kii*integral(i* - i) + Kff*v   clamped to +-PWM Limit
  * The loops' outputs are Q16 of 256 of the next loop's unit, so each one's output is the next

@@ -4,7 +4,8 @@
                                             table, Goal Current 0 -> goal_mA at t = 0, Present
                                             Current recorded  ->  Response (y in mA)
     cascade_step(gains, cascade, step, clamp_mA, t_end)
-                                            Operating Mode 5, no profile, Goal Current clamp_mA:
+                                            Operating Mode 5, no profile, Velocity Limit 0,
+                                            Goal Current clamp_mA:
                                             a position step  ->  Response (y in counts)
 
 Each sample is one READ of Realtime Tick (120) .. Present Position (132): the device's tick, its
@@ -18,7 +19,7 @@ import numpy as np
 
 from host import control_table as ct
 from host.tuning.current import CascadeGains, CurrentGains
-from host.tuning.experiments import _SAVED, IDLE_TICKS, DeviceExperiments
+from host.tuning.experiments import _SAVED, IDLE_TICKS, UNBOUNDED_STEP, DeviceExperiments
 from host.tuning.predict import Response
 
 MODE_CURRENT, MODE_CBP = 0, 5
@@ -66,19 +67,16 @@ class CurrentExperiments(DeviceExperiments):
 
     def cascade_step(self, gains: CurrentGains, cascade: CascadeGains, step_counts: int,
                      clamp_mA: int, t_end: float) -> Response:
-        """Mode 5 from rest with both loops' gains, no profile, Goal Current clamp_mA (the
-        current set-point's bound): a position step of step_counts, recorded t_end s."""
-        items = {**gains.items(), **cascade.items(), "PROFILE_VELOCITY": 0,
-                 "PROFILE_ACCELERATION": 0}
+        """Mode 5 from rest with both loops' gains, no profile and Velocity Limit 0 (v* unbounded,
+        the step a step), Goal Current clamp_mA (the current set-point's bound): a position step
+        of step_counts, recorded t_end s."""
+        items = {**gains.items(), **cascade.items(), **UNBOUNDED_STEP}
         return self._run(lambda: self._prepare(MODE_CBP, items, clamp_mA),
                          lambda y0: self._write("GOAL_POSITION", y0[1] + step_counts), t_end,
                          1, step_counts)
 
     def current_limit_mA(self) -> int:
         return int(self._read("CURRENT_LIMIT"))
-
-    def velocity_limit_cps(self) -> float:
-        return float(self._read("VELOCITY_LIMIT"))
 
 
 def as_response(t, y, u, setpoint: float) -> Response:

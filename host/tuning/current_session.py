@@ -183,7 +183,6 @@ def tune_current(
             label = f"{device.client.transport.channel} (realtime)"
         ex = None if device is None else CurrentExperiments(device, source.dxl_id)
         limit_mA = ex.current_limit_mA() if ex else ct.CURRENT_LIMIT.default
-        vel_limit = ex.velocity_limit_cps() if ex else float(ct.VELOCITY_LIMIT.default)
         if abs(current_step_mA) > limit_mA:
             raise UsageError(f"the current step {current_step_mA} mA is beyond the Current "
                              f"Limit (38) of {limit_mA} mA")
@@ -191,7 +190,7 @@ def tune_current(
         ticks_x = round(CASCADE_RECORD_S / cur.TICK_S)
         run_i = cur.simulate(drive, ticks_i, gains, goal_current_mA=current_step_mA)
         run_x = cur.simulate(drive, ticks_x, gains, goal_current_mA=limit_mA, cascade=cascade,
-                             goal_counts=step_counts, vel_limit_cps=vel_limit)
+                             goal_counts=step_counts)  # Velocity Limit 0 (cascade_step)
         i_step = Step(current_step_mA, "mA",
                       as_response(run_i.t, run_i.current_mA, run_i.pwm, current_step_mA))
         x_step = Step(step_counts, "counts",

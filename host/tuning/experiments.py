@@ -65,6 +65,10 @@ _SAVED = (
     "GOAL_PWM",
 )
 
+# A goal step stays a step: no profile, and Velocity Limit 0 (the firmware would make the step a
+# move at the limit and, in mode 5, bound v* by it; docs/protocol.md). restored() puts them back.
+UNBOUNDED_STEP = {"PROFILE_VELOCITY": 0, "PROFILE_ACCELERATION": 0, "VELOCITY_LIMIT": 0}
+
 
 class ExperimentError(HilbridgeError, ValueError):
     """An experiment on the device could not give its result (one line, says why)."""
@@ -338,10 +342,7 @@ class DeviceExperiments:
         def prepare() -> None:
             self._to_rest()
             self._write("OPERATING_MODE", MODE_POSITION)
-            self._write("PROFILE_VELOCITY", 0)
-            self._write("PROFILE_ACCELERATION", 0)
-            self._write("VELOCITY_LIMIT", 0)
-            for name, value in raw.items():
+            for name, value in {**UNBOUNDED_STEP, **raw}.items():
                 self._write(name, value)
             self._write("TORQUE_ENABLE", 1)
             self.clock.sleep(IDLE_TICKS * self.tick_s)
