@@ -21,14 +21,18 @@ from sim_device.board import Board
 from tests import dxl_wire
 
 ROOT = Path(__file__).resolve().parent.parent
-# The session reads the positions 0.1 s after the goals (Position P Gain 64: settled near 2035
-# counts and creeping; 16: near its overshoot at ~2500 -- measured in lockstep), then everything
+# The session sets Velocity Limit 0 (the goals are steps, as before the limit bounded every
+# trajectory: at its 30 000 counts/s default a gain's effect is mostly ramped away), reads the
+# positions 0.1 s after the goals (Position P Gain 64: settled near 2035 counts and creeping; 16:
+# near its overshoot at ~2500 -- measured in lockstep), then everything
 # once the axes rest (0.6 s: Moving and Moving Status are no longer at their thresholds).
 GOALS = {1: 2000, 2: -1500}
 
 
 def _session(port: str) -> None:
     with host.connect(port) as dev:
+        for dxl_id in GOALS:  # the goals are steps, not moves at Velocity Limit
+            dev.axis(dxl_id).write("velocity_limit", 0)
         dev.enable()
         dev.sync_goals(GOALS)
         time.sleep(0.1)
@@ -71,7 +75,7 @@ def test_the_recording_holds_the_session(recorded):
 def test_it_replays_with_no_difference_on_a_fresh_emulator(recorded, emulator_factory, capsys):
     emu = emulator_factory("--axes", "2")
     assert main(["replay", str(recorded), "--port", emu.port]) == 0
-    assert "replayed 7 packets, compared 8 replies: no difference" in capsys.readouterr().out
+    assert "replayed 9 packets, compared 10 replies: no difference" in capsys.readouterr().out
 
 
 def test_it_replays_with_no_difference_in_lockstep(recorded, capsys):
