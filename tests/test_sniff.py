@@ -94,8 +94,12 @@ def test_sync_and_bulk_answers_are_read_by_the_request_they_answer():
     assert [(r["id"], r["address"], r["size"]) for r in bulk["reads"]] == [(1, 144, 2),
                                                                            (2, 146, 1)]
     assert voltage["items"] == {"present_input_voltage": 119}
-    # Present Temperature (146) is not an item of hilbridge's table: shown by address
-    assert temperature["raw"] == {"146": "24"} and "@146=[24]" in describe(temperature)
+    # Present Temperature (146) is an item of the table since `safety`: the e-manual's 0x24, 36 C
+    assert temperature["items"] == {"present_temperature": 36} and "raw" not in temperature
+    # a byte no item of hilbridge's table covers (147, past Present Temperature): by address
+    ask = dxl_wire.packet(0xFE, 0x92, bytes([2, 147, 0, 1, 0]))
+    (_, reserved) = decode_all(ask.hex(), dxl_wire.packet(2, 0x55, bytes([0, 0x24])).hex())
+    assert reserved["raw"] == {"147": "24"} and "@147=[24]" in describe(reserved)
 
 
 def test_the_other_instructions_are_named():
