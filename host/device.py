@@ -16,7 +16,6 @@ names. host.connect picks the face.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
@@ -25,6 +24,7 @@ from host import enums
 from host.client import Client, PingInfo
 from host.errors import ANY_ID, NoResponse, UnknownAxis, UsageError, ValueOutOfRange, WaitTimeout
 from host.robot import Joint, Robot
+from host.tuning.lockstep import clock_of
 
 # Operating Mode (11) values (firmware/core/enums.def).
 MODES = enums.AXIS_MODES
@@ -251,7 +251,9 @@ class Device:
     ) -> dict[int, AxisState]:
         """Poll read_state until every axis is within tol counts (one for all, or per ID) of its
         goal (default: the goals last sent), sleeping poll_s between polls. on_poll(states,
-        elapsed_s) sees every poll. Raises WaitTimeout after timeout seconds."""
+        elapsed_s) sees every poll. Raises WaitTimeout after timeout seconds -- of the device's
+        own time on a lockstep board (host.tuning.lockstep.clock_of): there the host's time says
+        nothing of how far the board has run."""
         if goals is None:
             ids = self._ids(ids if ids is not None else self.goals)
             missing = [i for i in ids if i not in self.goals]
@@ -264,10 +266,11 @@ class Device:
             raise UsageError(f"tol must be zero or more counts, got {bad}")
         if not timeout >= 0:
             raise UsageError(f"timeout must be zero or more seconds, got {timeout!r}")
-        start = time.monotonic()
+        clock = clock_of(self.client.transport)  # a lockstep board's time, or the wall's
+        start = clock.now()
         while True:
             states = self.read_state(goals)
-            elapsed = time.monotonic() - start
+            elapsed = clock.now() - start
             if on_poll is not None:
                 on_poll(states, elapsed)
             errors = {i: abs(states[i].position - g) for i, g in goals.items()}
@@ -279,7 +282,7 @@ class Device:
                     f"goal not reached within {timeout:g} s: ID {worst} is {errors[worst]} counts "
                     f"from {goals[worst]} (tolerance {tols[worst]:g})"
                 )
-            time.sleep(poll_s)
+            clock.sleep(poll_s)
 
     def close(self) -> None:
         self.client.close()

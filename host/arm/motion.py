@@ -19,7 +19,6 @@ time by the factor that brings it there (limit_stretch), and the caller says so.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -30,6 +29,7 @@ from host.arm.trajectory import Trajectory, cartesian_line, sequence
 from host.device import Device
 from host.errors import HilbridgeError
 from host.robot import Robot
+from host.tuning.lockstep import clock_of
 from motor_models.kinematics import SerialChain
 
 
@@ -86,19 +86,21 @@ def present_q(dev: Device, robot: Robot) -> np.ndarray:
 
 def stream(dev: Device, robot: Robot, traj_t: np.ndarray, q_samples: np.ndarray,
            tol_counts: float, timeout_s: float) -> StreamResult:
-    """Send q_samples[k] (one goal set) at host time traj_t[k] after the first, reading the
-    joints back after every goal; then wait until every joint is within tol_counts of the last
-    goal. Torque is switched on first and left on (the arm would fall)."""
+    """Send q_samples[k] (one goal set) at traj_t[k] after the first, reading the joints back
+    after every goal; then wait until every joint is within tol_counts of the last goal. Times
+    are the device's clock (host.tuning.lockstep.clock_of: a lockstep board's own). Torque is
+    switched on first and left on (the arm would fall)."""
     ids = [j.id for j in robot.joints]
+    clock = clock_of(dev.client.transport)  # a lockstep board runs only while the host waits
     dev.enable(ids)
     t_rec, cmd, meas = [], [], []
-    start = time.monotonic()
+    start = clock.now()
     for t_k, q_k in zip(traj_t, q_samples, strict=True):
-        delay = start + (t_k - traj_t[0]) - time.monotonic()
+        delay = start + (t_k - traj_t[0]) - clock.now()
         if delay > 0:
-            time.sleep(delay)
+            clock.sleep(delay)
         dev.sync_goals_rad({i: float(v) for i, v in zip(ids, q_k, strict=True)})
-        t_rec.append(time.monotonic() - start)
+        t_rec.append(clock.now() - start)
         cmd.append(q_k)
         meas.append(present_q(dev, robot))
     goals = {i: dev.goals[i] for i in ids}
