@@ -65,8 +65,10 @@ def test_gravity_compensation_holds_the_arm_in_current_mode(arm):
 
 def test_the_watchdog_takes_the_torque_off_when_the_loop_stops(arm):
     """The loop runs 0.5 s and stops without a word (the host died): 0.1 s later the bus
-    watchdog has set every Goal Current to 0 and the motors carry no current; the arm, no
-    longer carried, falls."""
+    watchdog has set every Goal Current to 0 and the motors carry no current on average over
+    the next 0.5 s (the current loop holds 0 A; against the falling shaft's rising back-EMF its
+    every-tick current ripples, peaks of ~0.2 A measured, so one instant's sample says nothing
+    of the torque); the arm, no longer carried, falls."""
     board, transport, dev = arm
     loop = WireLoop(dev, ImpedanceController.for_robot(DESC, Gains.teach()), rate_hz=200.0,
                     watchdog_s=0.1)
@@ -76,13 +78,16 @@ def test_the_watchdog_takes_the_torque_off_when_the_loop_stops(arm):
     q_stop = np.array(board.arm_joints()[0])
     transport.sleep(0.15)  # silence
     goals = [dev.client.read_item(i, ct.GOAL_CURRENT) for i in (1, 2, 3)]
-    present = [board.axis_state(k).current_A for k in range(3)]
-    transport.sleep(0.5)
+    present = []
+    for _ in range(500):  # every control tick of the next 0.5 s
+        transport.sleep(board.tick_s)
+        present.append([board.axis_state(k).current_A for k in range(3)])
+    mean_a = np.mean(present, axis=0)
     fell = np.array(board.arm_joints()[0]) - q_stop
-    print(f"after the watchdog: Goal Current {goals} mA, motor currents {present} A, the arm "
-          f"moved {fell} rad in 0.5 s")
+    print(f"after the watchdog: Goal Current {goals} mA, mean motor currents {mean_a} A, the "
+          f"arm moved {fell} rad in 0.5 s")
     assert goals == [0, 0, 0]
-    assert np.max(np.abs(present)) < 0.05
+    assert np.max(np.abs(mean_a)) < 0.05
     assert fell[1] < -0.05  # the shoulder drops
 
 
