@@ -89,3 +89,13 @@ def sdk_latency(monkeypatch):
     import dynamixel_sdk.port_handler
 
     monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 125)
+
+
+def pytest_configure(config):
+    """Under pytest-xdist, build the avr tier once in the controller before the workers start:
+    every worker's first avr test runs `make firmware-avr avr-sim` (tests/avr_support.py), and two
+    makes at once on a fresh clone write the same objects (build/avr/*/core.a)."""
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        from avr_support import avr_unavailable
+
+        avr_unavailable()
