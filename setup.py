@@ -1,10 +1,11 @@
 """Build the host build of firmware/ and the C plant into one extension, sim_device._native, the
 numerical IK solver into host._ik, the host's controllers (impedance) into host._control, and the
-host's Dynamixel codec into host._codec.
+host's Dynamixel codec into host.dynamixel._codec.
 
 All four are ordinary CPython modules (so `pip install .` compiles them and nothing is compiled at
 run time); sim_device/native.py loads _native's C entry points with ctypes from the module's own
-file, host/arm/ik.py calls host._ik's functions directly, host/dynamixel/protocol.py host._codec's.
+file, host/arm/ik.py calls host._ik's functions directly, host/dynamixel/protocol.py
+host.dynamixel._codec's.
 
 Where the simavr and libelf headers are present, also the avr tier's harness,
 sim_device.avr._harness (a library for ctypes, sim_device/avr/board.py); where they are not, the
@@ -57,10 +58,12 @@ ik = Extension(
     depends=sorted(glob("host/csrc/ik*.h") + glob("motor_models/csrc/*.h")),
 )
 
-# host._codec: Dynamixel 2.0 packets for the host (host/csrc/dxl_codec*.c), with the firmware's own
+# host.dynamixel._codec (beside the protocol module that wraps it, so importing it does not import
+# the package host and its Dynamixel client back): Dynamixel 2.0 packets for the host
+# (host/csrc/dxl_codec*.c), with the firmware's own
 # CRC compiled in (firmware/core/crc16.c): one CRC for the board and the host, same flags.
 codec = Extension(
-    "host._codec",
+    "host.dynamixel._codec",
     sources=sorted(glob("host/csrc/dxl_codec*.c")) + ["firmware/core/crc16.c"],
     include_dirs=["host/csrc", "firmware/core"],
     extra_compile_args=["-std=c99", "-O3", "-flto=auto", "-fno-semantic-interposition",

@@ -20,7 +20,7 @@ round, so all see the same disturbances, and each figure is over thousands of ro
 Beside them, in process (no system call, no other process): the host's CPU per cycle, the client
 over a transport that answers each SYNC_READ at once with the same three statuses, next to the
 same transport's two writes and one read alone; and the codec's share of it (build the two
-requests, parse the three answers) in C (host._codec) and in the pure-Python reference
+requests, parse the three answers) in C (host.dynamixel._codec) and in the pure-Python reference
 (host.dynamixel.protocol.reference_*; its CRC is the same C one).
 """
 

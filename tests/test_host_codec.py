@@ -1,4 +1,4 @@
-"""host._codec (host/csrc/dxl_codec.c) against its pure-Python reference in
+"""host.dynamixel._codec (host/csrc/dxl_codec.c) against its pure-Python reference in
 host/dynamixel/protocol.py, and the client's C fast paths against what the Python paths do.
 
 Streams are drawn with FF FF FD patterns in parameters (stuffing), garbage, false headers, bad
@@ -375,9 +375,9 @@ def test_sync_read_gives_up_after_one_timeout_when_silent_two_when_partial(monke
 
 
 def test_without_the_built_codec_the_import_says_how_to_build_it():
-    code = ("import sys; sys.modules['host._codec'] = None\n"
+    code = ("import sys; sys.modules['host.dynamixel._codec'] = None\n"
             "try:\n    import host.dynamixel.protocol\n"
             "except ImportError as exc:\n    print(exc)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
-    assert "host._codec" in out and "pip install -e ." in out
+    assert "host.dynamixel._codec" in out and "pip install -e ." in out

@@ -69,13 +69,6 @@ def _module_files(root: Path = ROOT, packages=PACKAGES) -> dict[str, Path]:
     return files
 
 
-def _extension_modules(root: Path = ROOT, packages=PACKAGES) -> set[str]:
-    """Module name of every compiled extension of the packages (host/_codec.*.so): a leaf of the
-    graph, so `import host._codec` names it and not the package `host`."""
-    return {".".join(path.relative_to(root).parent.parts + (path.name.split(".")[0],))
-            for package in packages for path in (root / package).rglob("*.so")}
-
-
 def _modules() -> list[str]:
     # running __main__ is its import: `python -m host` starts the CLI
     return [name for name in _module_files() if not name.endswith(".__main__")]
@@ -107,13 +100,12 @@ def import_graph(root: Path = ROOT, packages=PACKAGES) -> dict[str, dict[str, in
     """module -> {module it imports: line of the first such import}, for every import statement
     anywhere in the module's file."""
     files = _module_files(root, packages)
-    known = set(files) | _extension_modules(root, packages)
     graph: dict[str, dict[str, int]] = {}
     for module, path in files.items():
         edges = graph.setdefault(module, {})
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
-                for target in _imported(module, path.name == "__init__.py", node, known):
+                for target in _imported(module, path.name == "__init__.py", node, files):
                     edges.setdefault(target, node.lineno)
     return graph
 

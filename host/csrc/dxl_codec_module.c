@@ -1,4 +1,5 @@
-/* dxl_codec_module.c -- host._codec, the CPython face of dxl_codec.c and of the firmware's CRC.
+/* dxl_codec_module.c -- host.dynamixel._codec, the CPython face of dxl_codec.c and of the
+ * firmware's CRC.
  * The CPython API (METH_FASTCALL, no argument-parsing tables) rather than ctypes: a packet is a
  * fraction of a microsecond of C, less than ctypes' argument conversion would cost, and the
  * host's control cycle (benchmarks/bench_protocol.py) is where those microseconds show.
@@ -526,7 +527,7 @@ static PySequenceMethods parser_as_sequence = {.sq_length = (lenfunc)parser_len}
 
 static PyTypeObject ParserType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "host._codec.StatusParser",
+    .tp_name = "host.dynamixel._codec.StatusParser",
     .tp_basicsize = sizeof(Parser),
     .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_BASETYPE | Py_TPFLAGS_HAVE_GC,
     .tp_doc = "StatusParser(status_type): the incremental status-packet scanner of dxl_codec.c; "

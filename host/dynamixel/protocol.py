@@ -8,7 +8,7 @@ Packet (ROBOTIS e-manual, protocol2):
     FF FF FD 00 | ID | LEN_L LEN_H | INST | PARAM... | CRC_L CRC_H
 LEN = stuffed parameter bytes + 3. Status packets have INST 0x55 followed by the ERROR byte.
 
-The codec is C (host._codec: host/csrc/dxl_codec.c, with the firmware's own CRC,
+The codec is C (host.dynamixel._codec: host/csrc/dxl_codec.c, with the firmware's own CRC,
 firmware/core/crc16.c, so board and host share one): interpreted loops over bytes were most of the
 host's cost of a control cycle (benchmarks/bench_protocol.py). The pure-Python reference at the end
 of this module is its specification: tests/test_host_codec.py property-tests one against the other.
@@ -19,11 +19,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 try:
-    import host._codec as _codec
+    from host.dynamixel import _codec
 except ImportError as exc:  # no pure-Python fallback: the extension is built with the package
     raise ImportError(
-        "host._codec, the C Dynamixel codec (host/csrc/dxl_codec.c), is not built: install the "
-        "checkout with `pip install -e .` (or `make install`)"
+        "host.dynamixel._codec, the C Dynamixel codec (host/csrc/dxl_codec.c), is not built: "
+        "install the checkout with `pip install -e .` (or `make install`)"
     ) from exc
 
 HEADER = b"\xff\xff\xfd\x00"
@@ -120,7 +120,7 @@ class StatusParser(_codec.StatusParser):
             yield status
 
 
-# -- the pure-Python reference of host._codec ----------------------------------------------------
+# -- the pure-Python reference of host.dynamixel._codec ------------------------------------------
 
 
 def reference_stuff(body: bytes, before: bytes = b"\x00\x00") -> bytes:
