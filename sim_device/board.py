@@ -13,6 +13,7 @@ See sim_device/csrc/board.h for the clock, the order of events at a step and the
 from __future__ import annotations
 
 import ctypes
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -22,6 +23,9 @@ from sim_device import native
 from sim_device.enums import AXIS_HW_ERR_ENCODER
 from sim_device.faults import Fault, FaultEvent, FaultEventC, parse_fault
 from sim_device.native import FW_MAX_AXES, AxisStateC, BoardConfig, PlantParams, ThermalC, lib
+
+# Three AVR programming times (3.4 ms a byte): a period without a byte programmed, the queue empty.
+EEPROM_SETTLE_S = 0.010
 
 FAULTS_MAX = 32  # csrc/faults.h SIM_FAULTS_MAX
 
@@ -150,10 +154,24 @@ class LockstepBoard:
         return None if image is None else ctypes.create_string_buffer(image, size)
 
     def eeprom(self) -> bytes:
-        """The board's EEPROM as it is now (what `--eeprom FILE` saves)."""
+        """The board's EEPROM as it is now."""
         buf = ctypes.create_string_buffer(self._eeprom_size)
         n = self._eeprom_into(buf, self._eeprom_size)
         return buf.raw[:n]
+
+    def eeprom_settled(self, max_s: float = 1.0) -> bytes:
+        """The EEPROM once the firmware has programmed what it queued (what `--eeprom FILE`
+        saves): the board runs on until a period of EEPROM_SETTLE_S left the image unchanged,
+        for at most max_s -- a servo switched off after its writes completed.  An AVR programs a
+        byte in 3.4 ms (hal_avr.c queues them); the native board's writes are immediate."""
+        image = self.eeprom()
+        for _ in range(math.ceil(max_s / EEPROM_SETTLE_S)):
+            self.step(EEPROM_SETTLE_S)
+            now = self.eeprom()
+            if now == image:
+                break
+            image = now
+        return image
     # -- faults (sim_device/faults.py), on either tier --
     def _init_faults(self, seed: int) -> None:
         self.faults: list[Fault] = []

@@ -15,7 +15,7 @@ from avr_support import avr_board as board
 from dxl_wire import BROADCAST, packet, read, sync_write
 
 from host.control_table import ITEMS
-from sim_device.avr.board import BOARDS
+from sim_device.avr.board import BOARDS, AvrBoard
 
 pytestmark = requires_avr()
 
@@ -88,6 +88,49 @@ def test_a_flood_is_counted_and_the_link_resynchronises(name):
         b.write(sync_write(112, 4, {i: 4321 for i in ids}))
         b.step(0.02)
         assert [read(b, i, 112, 4) for i in ids] == [4321] * len(ids)
+
+
+RETURN_DELAY_TIME, OPERATING_MODE, GOAL_POSITION = 9, 11, 116
+
+
+@pytest.mark.parametrize("name", ["mega", "uno"])
+def test_packets_during_an_eeprom_save_lose_no_byte(name):
+    """A packet arriving while the firmware saves a slot (an EEPROM item's write: 69 bytes into the
+    Mega's queue, or programmed in place on the Uno) is received whole, whenever it comes in the
+    save's first 3.5 ms: the save never holds the receive ISR off for the two frames the USART
+    buffers (the queue's append once took ~300 cycles with interrupts off: overruns 1.6-3 ms
+    after the write)."""
+    with board(name) as b:
+        mode = 4
+        for gap_us in range(0, 3500, 150):
+            mode = 3 if mode == 4 else 4
+            b.write(packet(1, WRITE, struct.pack("<HB", OPERATING_MODE, mode)))
+            b.step(gap_us * 1e-6)
+            b.write(packet(1, WRITE, struct.pack("<Hi", GOAL_POSITION, gap_us)))
+            b.step(0.02)
+            assert b.read().count(b"\xff\xff\xfd\x00") == 2, gap_us
+            assert (b.rx_overruns, lost_bytes(b)) == (0, 0), gap_us
+
+
+def test_reboot_reads_the_queued_eeprom_bytes():
+    """The Mega's queue programs a byte each 3.4 ms; a REBOOT before the bytes are programmed loads
+    them all the same, and one after a broadcast FACTORY_RESET of a blank EEPROM (every axis' slot
+    queued: 207 bytes, 0.7 s of programming) is served without a watchdog reset (the slots' load
+    once looked for each byte among all those queued, past the watchdog's 30 ms)."""
+    with board("mega") as b:
+        b.write(packet(BROADCAST, FACTORY_RESET, b"\x02") + packet(BROADCAST, REBOOT))
+        assert b.transact(packet(1, PING), 0.1)[8] == 0
+        assert b.resets == 0
+        b.transact(packet(2, WRITE, struct.pack("<HB", RETURN_DELAY_TIME, 20)))
+        b.transact(packet(2, REBOOT))
+        assert read(b, 2, RETURN_DELAY_TIME, 1) == 20
+        queued = b.eeprom()
+        b.step(1.0)
+        assert b.eeprom() != queued  # the queue was still programming: now it is in the cells
+        assert b.resets == 0 and (b.rx_overruns, lost_bytes(b)) == (0, 0)
+        programmed = b.eeprom()
+    with AvrBoard(axes=3, elf=BOARDS["mega"].elf, eeprom=programmed) as again:  # power cycle
+        assert [read(again, i, RETURN_DELAY_TIME, 1) for i in (1, 2, 3)] == [0, 20, 0]
 
 
 def worst_cases(b, axes: int) -> None:

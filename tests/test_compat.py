@@ -169,8 +169,8 @@ def test_baud_scan_finds_the_board_at_its_baud_rate_only():
 
 @pytest.mark.parametrize("tier", ["native", "avr"])
 def test_saved_eeprom_brings_back_id_and_profile_on_either_tier(tier):
-    """Board.eeprom() is what --eeprom saves; a board powered on with it answers to the ID and as
-    the model it was left with."""
+    """Board.eeprom_settled() is what --eeprom saves (the avr tier's queue programmed); a board
+    powered on with it answers to the ID and as the model it was left with."""
     if tier == "avr":
         from sim_device.avr.board import AvrBoard as make
         from sim_device.avr.board import unavailable_reason
@@ -181,8 +181,7 @@ def test_saved_eeprom_brings_back_id_and_profile_on_either_tier(tier):
         make = Board
     with make(axes=2, models=["xm430-w350", "xl330-m288"]) as board:
         assert board.transact(packet(1, WRITE, struct.pack("<HB", ID, 5)), 0.5)[8] == 0
-        board.step(0.05)
-        image = board.eeprom()
+        image = board.eeprom_settled()
     with make(axes=2, eeprom=image) as board:
         assert board.transact(packet(5, PING), 0.5)[9:12] == bytes([0xFC, 0x03, 48])
         assert board.transact(packet(2, PING), 0.5)[9:11] == struct.pack("<H", 1200)

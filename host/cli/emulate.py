@@ -119,7 +119,7 @@ def _save_eeprom(args, board) -> None:
         return
     try:
         with open(args.eeprom, "wb") as f:
-            f.write(board.eeprom())
+            f.write(board.eeprom_settled())
     except OSError as exc:
         raise HilbridgeError(f"--eeprom {args.eeprom}: {exc.strerror}") from None
 
