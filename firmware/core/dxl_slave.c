@@ -502,34 +502,59 @@ static void execute_unicast(const dxl_device_t *dev, uint8_t k, uint8_t inst, co
     }
 }
 
-#ifndef FW_NO_PROFILES
-/* Entry i of a fast read's parameters (sync: addr16 len16 id...; bulk: (id addr16 len16)...):
- * the axis, if it is one of ours that presents a profile and answers reads. */
-static int fast_entry(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, uint16_t i,
-                      uint16_t *addr, uint16_t *len)
+/* A read list's instruction lists (addr16 len16 id) per device, else (addr16 len16 id...). */
+static bool bulk_list(uint8_t inst)
 {
-    bool bulk = inst == DXL_INST_FAST_BULK_READ;
+    return inst == DXL_INST_BULK_READ || inst == DXL_INST_FAST_BULK_READ;
+}
+
+/* The entries of a SYNC / BULK read list of n parameter bytes (the fast reads' alike); 0 if it
+ * does not parse. */
+static uint16_t read_list_entries(uint8_t inst, uint16_t n)
+{
+    if (bulk_list(inst))
+        return n != 0u && n % 5u == 0u ? (uint16_t)(n / 5u) : 0u;
+    return n >= 5u ? (uint16_t)(n - 4u) : 0u;
+}
+
+/* Entry i of a read list: the axis, if it is ours, listed here for the first time (first_listing)
+ * and answers reads, and what it is to read; else -1. */
+static int read_entry(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, uint16_t i,
+                      uint32_t *answered, uint16_t *addr, uint16_t *len)
+{
+    bool bulk = bulk_list(inst);
     const uint8_t *e = bulk ? p + 5u * i : p + 4u + i;
-    int k = find_axis(dev, e[0]);
-    if (k < 0 || !xs_active(&dev->table[k]) || !answers(dev, (uint8_t)k, inst))
+    int k = first_listing(dev, e[0], answered);
+    if (k < 0 || !answers(dev, (uint8_t)k, inst))
         return -1;
     *addr = bulk ? le16(e + 1) : le16(p);
     *len = bulk ? le16(e + 3) : le16(p + 2);
     return k;
 }
 
+#ifndef FW_NO_PROFILES
+/* Entry i of a fast read's list (read_entry): only an axis that presents a profile takes part. */
+static int fast_entry(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, uint16_t i,
+                      uint32_t *answered, uint16_t *addr, uint16_t *len)
+{
+    int k = read_entry(dev, inst, p, i, answered, addr, len);
+    return k >= 0 && xs_active(&dev->table[k]) ? k : -1;
+}
+
 /* FAST SYNC READ / FAST BULK READ: one status packet (ID 0xFE) for all listed axes, as if the
  * chain's devices each appended their part: ERR ID DATA CRC per axis, each CRC the running one of
  * the packet so far (so the last is the packet's), no byte stuffing (e-manual, protocol 2.0).  A
- * read refused (range, length) keeps its place: its error and zeros.  IDs not ours are left out. */
+ * read refused (range, length) keeps its place: its error and zeros.  IDs not ours are left out,
+ * and an ID listed again has its part at its first place only, as SYNC/BULK_READ answer it once. */
 static void send_fast_read(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, uint16_t n)
 {
-    uint16_t count = inst == DXL_INST_FAST_BULK_READ ? (uint16_t)(n / 5u) : (uint16_t)(n - 4u);
+    uint16_t count = read_list_entries(inst, n);
     uint32_t total = 1; /* LEN: INST, then the parts (the last part's CRC is the packet's) */
     int first = -1;
     uint16_t addr, len;
+    uint32_t answered = 0;
     for (uint16_t i = 0; i < count; i++) {
-        int k = fast_entry(dev, inst, p, i, &addr, &len);
+        int k = fast_entry(dev, inst, p, i, &answered, &addr, &len);
         if (k >= 0) {
             total += len + 4u;
             first = first < 0 ? k : first;
@@ -545,8 +570,9 @@ static void send_fast_read(const dxl_device_t *dev, uint8_t inst, const uint8_t 
     tx_byte(&tx, (uint8_t)total);
     tx_byte(&tx, (uint8_t)(total >> 8));
     tx_byte(&tx, DXL_INST_STATUS);
+    answered = 0;
     for (uint16_t i = 0; i < count; i++) {
-        int k = fast_entry(dev, inst, p, i, &addr, &len);
+        int k = fast_entry(dev, inst, p, i, &answered, &addr, &len);
         if (k < 0)
             continue;
         const ct_t *t = &dev->table[k];
@@ -620,13 +646,15 @@ static void execute_broadcast(const dxl_device_t *dev, uint8_t inst, const uint8
                 h->clear(dev->ctx, k);
         }
         break;
-    case DXL_INST_SYNC_READ: {
-        /* addr16 len16 id... */
+    case DXL_INST_SYNC_READ:
+    case DXL_INST_BULK_READ: {
+        /* addr16 len16 id... / (id addr16 len16) per device */
         uint32_t answered = 0;
-        for (uint16_t i = 4; n >= 5u && i < n; i++) {
-            int k = first_listing(dev, p[i], &answered);
-            if (k >= 0 && answers(dev, (uint8_t)k, inst))
-                send_read_status(dev, (uint8_t)k, le16(p), le16(p + 2));
+        uint16_t addr, len;
+        for (uint16_t i = 0; i < read_list_entries(inst, n); i++) {
+            int k = read_entry(dev, inst, p, i, &answered, &addr, &len);
+            if (k >= 0)
+                send_read_status(dev, (uint8_t)k, addr, len);
         }
         break;
     }
@@ -644,18 +672,6 @@ static void execute_broadcast(const dxl_device_t *dev, uint8_t inst, const uint8
         }
         break;
     }
-    case DXL_INST_BULK_READ: {
-        /* (id addr16 len16) per device */
-        if (n == 0 || n % 5u != 0)
-            break;
-        uint32_t answered = 0;
-        for (uint16_t i = 0; i < n; i = (uint16_t)(i + 5u)) {
-            int k = first_listing(dev, p[i], &answered);
-            if (k >= 0 && answers(dev, (uint8_t)k, inst))
-                send_read_status(dev, (uint8_t)k, le16(p + i + 1), le16(p + i + 3));
-        }
-        break;
-    }
     case DXL_INST_BULK_WRITE:
         /* (id addr16 len16 data[len]) per device; a truncated entry ends the walk */
         for (uint16_t i = 0; n >= 5u && i <= n - 5u;) {
@@ -670,12 +686,8 @@ static void execute_broadcast(const dxl_device_t *dev, uint8_t inst, const uint8
         break;
 #ifndef FW_NO_PROFILES
     case DXL_INST_FAST_SYNC_READ:
-        if (n >= 5u)
-            send_fast_read(dev, inst, p, n);
-        break;
     case DXL_INST_FAST_BULK_READ:
-        if (n != 0 && n % 5u == 0)
-            send_fast_read(dev, inst, p, n);
+        send_fast_read(dev, inst, p, n);
         break;
 #endif
     default:

@@ -384,6 +384,39 @@ TEST(xs_fast_sync_read_is_one_packet_with_running_crcs)
     CHECK_EQ_INT(dxlp_le(hal_test_tx + hal_test_tx_len - 2, 2), crc);
 }
 
+TEST(xs_fast_reads_answer_a_repeated_id_once)
+{
+    boot_as(3, COMPAT_XM430_W350, 4096.0f);
+    shaft(0, 166);
+    shaft(1, 2079);
+    /* Present Position of IDs 2, 1, 2, 2, 1: a part for 2 then 1, at their first places, as
+     * SYNC_READ answers each listed ID once */
+    uint8_t p[9] = {132, 0, 4, 0, 2, 1, 2, 2, 1};
+    send(DXL_ID_BROADCAST, DXL_INST_FAST_SYNC_READ, p, sizeof p);
+    CHECK_EQ_INT(hal_test_tx_len, 8 + 2 * 8);
+    CHECK_EQ_INT(dxlp_le(hal_test_tx + 5, 2), 1 + 2 * 8);
+    CHECK_EQ_INT(hal_test_tx[9], 2);
+    CHECK_EQ_INT((int32_t)dxlp_le(hal_test_tx + 10, 4), 2079);
+    CHECK_EQ_INT(hal_test_tx[17], 1);
+    CHECK_EQ_INT((int32_t)dxlp_le(hal_test_tx + 18, 4), 166);
+    uint16_t crc = crc16_update(0, hal_test_tx, (uint16_t)(hal_test_tx_len - 2));
+    CHECK_EQ_INT(dxlp_le(hal_test_tx + hal_test_tx_len - 2, 2), crc);
+    hal_test_tx_clear();
+    /* fast bulk read: ID 1's position, then ID 1 again (its LED: left out), then ID 2's LED */
+    uint8_t q[15] = {1, 132, 0, 4, 0, 1, 65, 0, 1, 0, 2, 65, 0, 1, 0};
+    send(DXL_ID_BROADCAST, DXL_INST_FAST_BULK_READ, q, sizeof q);
+    CHECK_EQ_INT(hal_test_tx_len, 8 + 8 + 5);
+    CHECK_EQ_INT(hal_test_tx[9], 1);
+    CHECK_EQ_INT((int32_t)dxlp_le(hal_test_tx + 10, 4), 166);
+    CHECK_EQ_INT(hal_test_tx[17], 2);
+    /* and one ID listed 200 times asks one part, not a 1.6 KB status */
+    hal_test_tx_clear();
+    uint8_t many[4 + 200] = {132, 0, 4, 0};
+    memset(many + 4, 1, 200);
+    send(DXL_ID_BROADCAST, DXL_INST_FAST_SYNC_READ, many, sizeof many);
+    CHECK_EQ_INT(hal_test_tx_len, 8 + 8);
+}
+
 TEST(xs_secondary_id_runs_a_group_without_status)
 {
     boot_as(3, COMPAT_XM430_W350, 4096.0f);
