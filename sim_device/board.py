@@ -24,6 +24,8 @@ from sim_device.enums import AXIS_HW_ERR_ENCODER
 from sim_device.faults import Fault, FaultEvent, FaultEventC, parse_fault
 from sim_device.native import FW_MAX_AXES, AxisStateC, BoardConfig, PlantParams, ThermalC, lib
 
+# The virtual board's EEPROM (hal.h HAL_EEPROM_SIZE: 4 KB, the CANopen records above the first KB)
+NATIVE_EEPROM_SIZE = lib.sim_board_eeprom_size()
 # Three AVR programming times (3.4 ms a byte): a period without a byte programmed, the queue empty.
 EEPROM_SETTLE_S = 0.010
 
@@ -315,7 +317,7 @@ class Board(LockstepBoard):
     temperatures follow each motor's thermal data (motor_models.thermal; none: 25 deg C).
     """
 
-    _eeprom_size = lib.sim_board_eeprom_size()
+    _eeprom_size = NATIVE_EEPROM_SIZE
 
     def __init__(self, axes: int = 3, motor: str | Drive | Sequence[str | Drive] = "seed004",
                  control_hz: float = 1000.0, physics_dt_s: float | None = None,

@@ -297,3 +297,34 @@ def test_lockstep_can_frames_at_virtual_time(board):
         board.can_write(0x800, b"")
     with pytest.raises(ValueError, match="not a classic CAN frame"):
         board.can_write(0x601, bytes(9))
+
+
+def _sdo(board: Board, node: int, request: bytes) -> bytes:
+    """One SDO request to node on a lockstep board; the server's answer."""
+    board.can_write(0x600 + node, request)
+    for _ in range(200):
+        board.step(0.001)
+        for cob_id, data in board.can_read():
+            if cob_id == 0x580 + node:
+                return data
+    raise AssertionError(f"node {node}: no SDO answer to {request.hex(' ')}")
+
+
+def test_sixth_node_stores_above_the_control_tables():
+    """On the 6-axis virtual board node 6 stores its parameters (0x1010) where no control table's
+    slot lies (the layout once put nodes 4..6 below address 0, over the slots, or nowhere) and
+    comes back with them after reset node."""
+    with Board(axes=6) as board:
+        board.step(0.01)
+        slots = board.eeprom()[:1024]
+        assert _sdo(board, 6, bytes([0x2B, 0x17, 0x10, 0, 0xE8, 0x03, 0, 0]))[0] == 0x60
+        assert _sdo(board, 6, bytes([0x23, 0x10, 0x10, 1]) + SAVE.to_bytes(4, "little"))[0] == 0x60
+        board.step(0.01)
+        image = board.eeprom()
+        assert image[:1024] == slots  # the slots and the profiles' records untouched
+        assert image[1024 + 5 * 216:1024 + 5 * 216 + 2] == b"CO"
+        board.can_write(0x000, bytes([0x81, 6]))  # NMT reset node 6
+        board.step(0.05)
+        board.can_read()
+        answer = _sdo(board, 6, bytes([0x40, 0x17, 0x10, 0, 0, 0, 0, 0]))
+        assert answer[0] == 0x4B and int.from_bytes(answer[4:6], "little") == 1000

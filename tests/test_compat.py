@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from host.tools import gen_compat
-from sim_device.board import Board
+from sim_device.board import NATIVE_EEPROM_SIZE, Board
 from sim_device.compat import (
     config_models,
     config_record,
@@ -123,13 +123,16 @@ def test_eeprom_file_keeps_id_and_profile_across_runs(tmp_path):
         assert st.code == 0
     finally:
         assert emu.stop() == 0
-    assert len(saved.read_bytes()) == 1024
-    emu = start_emulator("--axes", "1", "--eeprom", str(saved))  # no --model: the saved one
-    try:
-        st = _transact(emu.port, packet(9, PING))
-        assert st.id == 9 and st.params[:2] == struct.pack("<H", 1060)  # XL430-W250
-    finally:
-        emu.stop()
+    assert len(saved.read_bytes()) == NATIVE_EEPROM_SIZE  # 4 KB: the CANopen records above 1 KB
+    first_kb = tmp_path / "first-kb.eeprom"  # an avr tier's image, or one saved before they moved
+    first_kb.write_bytes(saved.read_bytes()[:1024])
+    for image in (saved, first_kb):
+        emu = start_emulator("--axes", "1", "--eeprom", str(image))  # no --model: the saved one
+        try:
+            st = _transact(emu.port, packet(9, PING))
+            assert st.id == 9 and st.params[:2] == struct.pack("<H", 1060)  # XL430-W250
+        finally:
+            emu.stop()
 
 
 DXL_RATES = (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000)

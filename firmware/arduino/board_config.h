@@ -13,6 +13,12 @@
 #define FW_NO_CAN
 #endif
 
+/* ... so the firmware's EEPROM layout is the first KB (hal.h): the Uno's whole EEPROM, a quarter
+ * of the Mega's (hal_avr.c checks it against the part's E2END). */
+#ifndef HAL_EEPROM_SIZE
+#define HAL_EEPROM_SIZE 1024u
+#endif
+
 /* qdec_read() (quadrature.h) copies the ISR's 32-bit count with interrupts off: four loads, and
  * an edge between them would give a torn count (a carry across bytes: off by 256 or more).  In
  * assembly, so that no header is needed here. */

@@ -669,6 +669,10 @@ uint8_t hal_bridge_fault(uint8_t axis)
     return (DIAG_PIN & _BV(DIAG_BIT0 + axis)) ? 0u : 1u; /* open drain, pulled up: low = fault */
 }
 
+/* The firmware's EEPROM layout (hal.h, fw.c) within the part's EEPROM: 4 KB on the Mega, 1 KB on
+ * the Uno (E2END: its last address). */
+typedef char hb_eeprom_fits_the_part[HAL_EEPROM_SIZE <= E2END + 1ul ? 1 : -1];
+
 /* ---- EEPROM ----------------------------------------------------------------------------------
  * A byte takes 3.4 ms to program (datasheet 8.4), and eeprom_update_byte waits for the one before:
  * a slot save (69 bytes, control_table.h) held the loop, and so the control tick, for up to a

@@ -45,8 +45,8 @@
  * Dynamixel side).  Power-on and reset node take the stored values (else the defaults), reset
  * communication the stored communication ones.  "load" (0x64616F6C) to 0x1011 forgets what is
  * stored: the defaults come back at the next reset.  Another value: 0x08000020.
- * EEPROM: node k's record at CO_STORE_BASE(k), below CO_STORE_TOP (fw.c checks it clears the
- * control tables' slots): communication part then application part, each magic "CO", the group, a
+ * EEPROM: node k's record at CO_STORE_BASE(k), above the first KB (fw.c checks the layout):
+ * communication part then application part, each magic "CO", the group, a
  * CRC-16 of the object table's layout (a firmware with another dictionary ignores it), the
  * values, a CRC-16; a mapping entry is stored as the row of its object.
  *
@@ -147,14 +147,14 @@
 #define CO_N_TPDO 5u
 #define CO_MAP_ENTRIES OD_MAP_ENTRIES
 
-/* The EEPROM record of node k (axis k): CO_STORE_SLOT_SIZE bytes, the last slot just below the
- * EEPROM's last 64 bytes (the board configuration records of the compatibility profiles,
- * compat.h: fw.c checks the two meet). */
-#define CO_STORE_TOP (HAL_EEPROM_SIZE - 64u)
+/* The EEPROM record of node k (axis k): CO_STORE_SLOT_SIZE bytes from CO_STORE_BASE(k), above
+ * the first KB (the control tables' slots and the profiles' configuration records, fw.c): eight
+ * nodes end at 2752, within a 4 KB EEPROM (hal.h; fw.c checks FW_MAX_AXES' fit). */
+#define CO_STORE_ORIGIN 1024u
 #define CO_STORE_COMM_SIZE 192u
 #define CO_STORE_APP_SIZE 24u
 #define CO_STORE_SLOT_SIZE (CO_STORE_COMM_SIZE + CO_STORE_APP_SIZE)
-#define CO_STORE_BASE(k) (CO_STORE_TOP - ((k) + 1u) * CO_STORE_SLOT_SIZE)
+#define CO_STORE_BASE(k) (CO_STORE_ORIGIN + (k) * CO_STORE_SLOT_SIZE)
 #define CO_N_HB_CONSUMERS OD_N_HEARTBEAT_CONSUMERS
 
 /* Object table flags (object_dictionary.def FLAGS column). */

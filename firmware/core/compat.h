@@ -32,7 +32,7 @@ enum {
  *   2     profile (COMPAT_*)
  *   3..6  counts per output revolution, IEEE 754 single, little endian
  *   7     checksum: 0xFF - (sum of bytes 0..6 mod 256)
- * The EEPROM's last 64 bytes (of HAL_EEPROM_SIZE = 1024): eight axes, past the control-table slots. */
+ * The first KB's last 64 bytes: eight axes, past the control-table slots (fw.c checks the layout). */
 #define COMPAT_CONFIG_ADDR 960u
 #define COMPAT_CONFIG_STRIDE 8u
 #define COMPAT_CONFIG_SIZE 8u

@@ -17,19 +17,25 @@
 #include "numeric.h"
 #include "xseries.h"
 
-#ifndef FW_NO_CAN
-/* The CANopen nodes' stored parameters (canopen.h) sit above the control tables' EEPROM slots. */
-typedef char fw_eeprom_fits[(FW_MAX_AXES * CT_EEPROM_SLOT_SIZE <= CO_STORE_BASE(FW_MAX_AXES - 1u))
-                                ? 1
-                                : -1];
+/* The EEPROM's layout (hal.h HAL_EEPROM_SIZE), the same on every tier for up to eight axes:
+ *      0 ..  551  the control tables' slots, CT_EEPROM_SLOT_SIZE (69) apart (control_table.h)
+ *    960 .. 1023  the profiles' configuration records, 8 apart (compat.h)
+ *   1024 .. 2751  the CANopen nodes' stored parameters, 216 apart (canopen.h; builds with CAN)
+ * Checked here for this build's FW_MAX_AXES, in whole numbers (no unsigned difference to wrap). */
+#define FW_EEPROM_CHECK(name, cond) typedef char fw_eeprom_##name[(cond) ? 1 : -1]
+FW_EEPROM_CHECK(at_most_eight_axes, FW_MAX_AXES >= 1 && FW_MAX_AXES <= 8);
 #ifndef FW_NO_PROFILES
-/* ... and below the compatibility profiles' configuration records (compat.h). */
-typedef char fw_eeprom_co_below_config[(CO_STORE_TOP == COMPAT_CONFIG_ADDR &&
-                                        COMPAT_CONFIG_ADDR + 8u * COMPAT_CONFIG_STRIDE <=
-                                            HAL_EEPROM_SIZE)
-                                           ? 1
-                                           : -1];
+FW_EEPROM_CHECK(slots_below_config, FW_MAX_AXES * CT_EEPROM_SLOT_SIZE <= COMPAT_CONFIG_ADDR);
+FW_EEPROM_CHECK(config_in_first_kb,
+                COMPAT_CONFIG_ADDR + FW_MAX_AXES * COMPAT_CONFIG_STRIDE <= 1024u &&
+                    COMPAT_CONFIG_STRIDE >= COMPAT_CONFIG_SIZE && 1024u <= HAL_EEPROM_SIZE);
+#else
+FW_EEPROM_CHECK(slots_fit, FW_MAX_AXES * CT_EEPROM_SLOT_SIZE <= HAL_EEPROM_SIZE);
 #endif
+#ifndef FW_NO_CAN
+FW_EEPROM_CHECK(can_above_first_kb, CO_STORE_ORIGIN >= 1024u &&
+                                        FW_MAX_AXES * CT_EEPROM_SLOT_SIZE <= CO_STORE_ORIGIN);
+FW_EEPROM_CHECK(can_fits, CO_STORE_BASE(FW_MAX_AXES) <= HAL_EEPROM_SIZE);
 #endif
 
 /* The link clock counts a tick of at most this (its ms sum is 16 bits; time_us_rem + dt_us
@@ -337,9 +343,6 @@ static dxl_device_t device(fw_t *fw)
 }
 
 #ifndef FW_NO_PROFILES
-#if COMPAT_CONFIG_ADDR + FW_MAX_AXES * COMPAT_CONFIG_STRIDE > HAL_EEPROM_SIZE
-#error "the board configuration records of FW_MAX_AXES axes do not fit the EEPROM"
-#endif
 /* The board configuration of axis k (compat.h): the profile it presents, native if none.  Out of
  * line: its buffer would give fw_init, inlined into the sketch's main(), a stack frame. */
 FW_OUTLINE static void load_config(fw_t *fw, uint8_t k)

@@ -68,8 +68,14 @@ void hal_uart_reply_delay_us(uint32_t us);
  * A build with FW_NO_CAN defined (a board without a CAN controller) never calls it. */
 void hal_can_send(uint16_t cob_id, const uint8_t *data, uint8_t len);
 
-/* Non-volatile configuration memory (AVR EEPROM; a byte array on the virtual board). */
-#define HAL_EEPROM_SIZE 1024u
+/* Non-volatile configuration memory (AVR EEPROM; a byte array on the virtual board), of which
+ * the firmware uses HAL_EEPROM_SIZE bytes: 4 KB by default, an ATmega2560's, where the CANopen
+ * nodes' records lie above the first KB (canopen.h); a board's build may take less (the AVR
+ * builds, without CAN: 1 KB, the Uno's whole EEPROM; board_config.h) -- fw.c checks that the
+ * layout of FW_MAX_AXES axes fits it, the HAL that it fits the part. */
+#ifndef HAL_EEPROM_SIZE
+#define HAL_EEPROM_SIZE 4096u
+#endif
 void hal_eeprom_read(uint16_t addr, uint8_t *data, uint16_t len);
 void hal_eeprom_write(uint16_t addr, const uint8_t *data, uint16_t len);
 

@@ -97,6 +97,9 @@ def _models(args, n_axes: int) -> list[str | None] | None:
         raise UsageError(f"--model {args.model}: {exc}") from None
 
 
+FIRST_KB = 1024  # the control tables' slots and the profiles' records (fw.c: the layout)
+
+
 def _saved_eeprom(args) -> bytes | None:
     """The image --eeprom FILE holds; None without --eeprom or before FILE exists."""
     if args.eeprom is None or not os.path.exists(args.eeprom):
@@ -106,11 +109,15 @@ def _saved_eeprom(args) -> bytes | None:
             image = f.read()
     except OSError as exc:
         raise HilbridgeError(f"--eeprom {args.eeprom}: {exc.strerror}") from None
-    from sim_device.avr.board import AVR_EEPROM_SIZE
-
-    if len(image) != AVR_EEPROM_SIZE:
-        raise UsageError(f"--eeprom {args.eeprom}: holds {len(image)} bytes, an EEPROM image is "
-                         f"{AVR_EEPROM_SIZE} (HAL_EEPROM_SIZE)")
+    if args.tier == "avr":
+        from sim_device.avr.board import AVR_EEPROM_SIZE as size
+    else:
+        from sim_device.board import NATIVE_EEPROM_SIZE as size
+    if len(image) == FIRST_KB < size:  # an avr tier's image, or one saved before the CANopen
+        return image + b"\xff" * (size - FIRST_KB)  # records moved above it: the rest erased
+    if len(image) != size:
+        raise UsageError(f"--eeprom {args.eeprom}: holds {len(image)} bytes, an EEPROM image of "
+                         f"the {args.tier} tier is {size} (HAL_EEPROM_SIZE)")
     return image
 
 
