@@ -92,6 +92,10 @@ typedef struct {
     /* a time-based profile's velocity and acceleration for the last goal (Drive Mode bit 2) */
     uint32_t time_vel_cps, time_acc_cps2;
     uint16_t indirect[COMPAT_INDIRECT_MAX]; /* Indirect Address 1..n (RAM) */
+    /* the supply as the model sees it (xseries.h xs_supply_dV): board 0.1 V above its span's
+     * floor, scaled, over the model's */
+    compat_scale_t supply;
+    uint16_t board_supply_min_dV, model_supply_min_dV;
 } compat_axis_t;
 
 /* The scales of an axis presenting profile with counts_per_rev counts per output revolution. */

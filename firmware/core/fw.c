@@ -398,20 +398,16 @@ void fw_fault(fw_t *fw, uint8_t axes, uint8_t bits)
 }
 
 /* Whether the supply dV is outside axis table t's Min/Max Voltage Limit (32, 34).  A profile's
- * limits are the presented model's (an XM430's 9.5..16 V, an XL330's 3.5..7 V), not the
- * board's: its supply is checked against hilbridge's own factory limits, which its bridges take. */
+ * limits are its model's (factory values the e-manual's) and so is the supply it checks: the
+ * board's as the model sees it (xs_supply_dV). */
 static bool supply_out_of_limits(const ct_t *t, uint16_t dV)
 {
-    uint32_t lo = ct_get(t, CT_ADDR_MIN_VOLTAGE_LIMIT, CT_LEN_MIN_VOLTAGE_LIMIT);
-    uint32_t hi = ct_get(t, CT_ADDR_MAX_VOLTAGE_LIMIT, CT_LEN_MAX_VOLTAGE_LIMIT);
 #ifndef FW_NO_PROFILES
-    ct_item_t it;
-    if (xs_active(t)) {
-        lo = ct_item_at(CT_ADDR_MIN_VOLTAGE_LIMIT, &it) ? (uint32_t)it.def : lo;
-        hi = ct_item_at(CT_ADDR_MAX_VOLTAGE_LIMIT, &it) ? (uint32_t)it.def : hi;
-    }
+    if (xs_active(t))
+        dV = xs_supply_dV(t, dV);
 #endif
-    return dV < lo || dV > hi;
+    return dV < ct_get(t, CT_ADDR_MIN_VOLTAGE_LIMIT, CT_LEN_MIN_VOLTAGE_LIMIT) ||
+           dV > ct_get(t, CT_ADDR_MAX_VOLTAGE_LIMIT, CT_LEN_MAX_VOLTAGE_LIMIT);
 }
 
 void fw_supervise(fw_t *fw)

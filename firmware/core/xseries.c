@@ -320,6 +320,22 @@ void xs_select(ct_t *t, const compat_config_t *config)
     const xs_model_t *m = model(t->profile);
     for (uint8_t i = 0; i < COMPAT_INDIRECT_MAX; i++)
         t->compat.indirect[i] = i < m->indirect_n * m->indirect_blocks ? data_address(m, i) : 0u;
+    /* hilbridge's factory Min/Max Voltage Limit: the span its bridges take */
+    ct_item_t lo, hi;
+    bool span = ct_item_at(CT_ADDR_MIN_VOLTAGE_LIMIT, &lo) &&
+                ct_item_at(CT_ADDR_MAX_VOLTAGE_LIMIT, &hi) && hi.def > lo.def;
+    t->compat.board_supply_min_dV = span ? (uint16_t)lo.def : 0u;
+    t->compat.model_supply_min_dV = span ? m->voltage_min : 0u;
+    t->compat.supply = compat_scale_of(
+        span ? (float)(m->voltage_max - m->voltage_min) / (float)(hi.def - lo.def) : 1.0f);
+}
+
+uint16_t xs_supply_dV(const ct_t *t, uint16_t board_dV)
+{
+    const compat_axis_t *c = &t->compat;
+    int32_t v = c->model_supply_min_dV +
+                compat_scale(c->supply, (int32_t)board_dV - (int32_t)c->board_supply_min_dV);
+    return (uint16_t)(v < 0 ? 0 : v > 0xFFFF ? 0xFFFF : v);
 }
 
 /* ---- units ---------------------------------------------------------------------------------- */
@@ -383,6 +399,7 @@ void xs_present(ct_t *t)
     PUT(POSITION_TRAJECTORY, position_out(t, GET(POSITION_TRAJECTORY)));
     PUT(PRESENT_VELOCITY, with_sign(t, compat_scale(c->vel_out, GET(PRESENT_VELOCITY))));
     PUT(VELOCITY_TRAJECTORY, with_sign(t, compat_scale(c->vel_out, GET(VELOCITY_TRAJECTORY))));
+    PUT(PRESENT_INPUT_VOLTAGE, xs_supply_dV(t, (uint16_t)GET(PRESENT_INPUT_VOLTAGE)));
     int32_t pwm = with_sign(t, GET(PRESENT_PWM));
     PUT(PRESENT_PWM, pwm);
     if (has_current(t)) {

@@ -101,6 +101,13 @@ bool xs_touches_indirect_address(const ct_t *t, uint16_t addr, uint16_t len);
 
 /* The present items fw.c has just stored in the axis' units, converted in place. */
 void xs_present(ct_t *t);
+/* The board's supply board_dV (0.1 V) as the presented model sees it: hilbridge's factory span
+ * (its Min/Max Voltage Limit defaults, 6..55 V: what its bridges take) mapped linearly onto the
+ * model's (the e-manual's defaults: an XM430-W350's 9.5..16 V, an XL330's 3.5..7 V), so a board
+ * on a supply it takes presents one its model takes (24 V: an XM430's 11.9 V) and a sag or surge
+ * beyond the board's span is one beyond the model's.  Present Input Voltage (144) shows it, and
+ * the supervision checks it against the axis' Min/Max Voltage Limit (32, 34). */
+uint16_t xs_supply_dV(const ct_t *t, uint16_t board_dV);
 /* The goal items fw.c has just stored from the axis (counts, counts/s, PWM, mA), converted in
  * place. */
 void xs_goals(ct_t *t);

@@ -314,7 +314,7 @@ TEST(xs_indirect_address_maps_goal_and_present_items)
     /* block 2 (578/634): the ROS 2 hardware interface's read block */
     CHECK_EQ_INT(write(1, 578, CT_ADDR_PRESENT_INPUT_VOLTAGE, 2), 0);
     CHECK_EQ_INT(write(1, 580, CT_ADDR_PRESENT_INPUT_VOLTAGE + 1, 2), 0);
-    CHECK_EQ_INT(read_s(1, 634, 2), 240);
+    CHECK_EQ_INT(read_s(1, 634, 2), 119); /* the board's 24 V as the XM430 sees it: 11.9 V */
 }
 
 TEST(xs_clear_resets_the_multi_turn_count)
@@ -382,6 +382,32 @@ TEST(xs_fast_sync_read_is_one_packet_with_running_crcs)
     CHECK_EQ_INT(hal_test_tx[17], 2);   /* its ID */
     uint16_t crc = crc16_update(0, hal_test_tx, (uint16_t)(hal_test_tx_len - 2));
     CHECK_EQ_INT(dxlp_le(hal_test_tx + hal_test_tx_len - 2, 2), crc);
+}
+
+TEST(xs_supply_is_the_models_view_of_the_boards)
+{
+    /* 24 V on hilbridge's 6..55 V span is 11.9 V on an XM430-W350's 9.5..16 V, 4.8 V on an
+     * XL330's 3.5..7 V: inside their Min/Max Voltage Limit (32, 34), no alert */
+    boot_as(2, COMPAT_XM430_W350, 4096.0f);
+    configure(1, COMPAT_XL330_M288, 4096.0f);
+    fw_init(&fw, 2);
+    fw_supervise(&fw);
+    tick_ms(1);
+    CHECK_EQ_INT(read_s(1, CT_ADDR_PRESENT_INPUT_VOLTAGE, 2), 119);
+    CHECK_EQ_INT(read_s(2, CT_ADDR_PRESENT_INPUT_VOLTAGE, 2), 48);
+    CHECK_EQ_INT(fw.axis[0].hw_error | fw.axis[1].hw_error, 0);
+    /* 5.0 V, below the board's 6 V: below the models' floors too (9.4 V, 3.4 V) */
+    hal_test_voltage_dV = 50;
+    fw_supervise(&fw);
+    CHECK_EQ_INT(fw.axis[0].hw_error, AXIS_HW_ERR_INPUT_VOLTAGE);
+    CHECK_EQ_INT(fw.axis[1].hw_error, AXIS_HW_ERR_INPUT_VOLTAGE);
+    /* the limits are the model's items: 11.0 V as an XM430's minimum trips at the board's 24 V */
+    boot_as(1, COMPAT_XM430_W350, 4096.0f);
+    CHECK_EQ_INT(read_s(1, CT_ADDR_MIN_VOLTAGE_LIMIT, 2), 95);
+    CHECK_EQ_INT(read_s(1, CT_ADDR_MAX_VOLTAGE_LIMIT, 2), 160);
+    CHECK_EQ_INT(write(1, CT_ADDR_MIN_VOLTAGE_LIMIT, 120, 2), 0);
+    fw_supervise(&fw);
+    CHECK_EQ_INT(fw.axis[0].hw_error, AXIS_HW_ERR_INPUT_VOLTAGE);
 }
 
 TEST(xs_fast_reads_answer_a_repeated_id_once)
