@@ -150,7 +150,8 @@ fuzz: fuzz-build
 	    $(FUZZ_BUILD)/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
 	        -dict=fuzz/$$h.dict -artifact_prefix=$(FUZZ_BUILD)/crashes/$$h- \
 	        $(FUZZ_BUILD)/corpus/$$h fuzz/corpus/$$h > $(FUZZ_BUILD)/$$h.log 2>&1 \
-	        || { tail -40 $(FUZZ_BUILD)/$$h.log; exit 1; }; \
+	        || { grep -m1 -B2 -A2 'invariant\|ERROR:\|runtime error' $(FUZZ_BUILD)/$$h.log; \
+	             tail -12 $(FUZZ_BUILD)/$$h.log; exit 1; }; \
 	    tail -1 $(FUZZ_BUILD)/$$h.log; \
 	done
 	@echo "fuzz: status_parser for $(FUZZ_SECONDS) s (log $(FUZZ_BUILD)/status_parser.log)"

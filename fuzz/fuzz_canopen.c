@@ -87,6 +87,22 @@ static int restricted_can_id(uint16_t id)
            (id >= 0x601u && id <= 0x67Fu) || (id >= 0x6E0u && id <= 0x6FFu) || id >= 0x701u;
 }
 
+/* CiA 301 leaves the EMCY CAN-IDs (0x81..0xFF) free for PDOs: a frame there is a PDO when a node
+ * has a valid TPDO on it. */
+static int tpdo_can_id(uint16_t id)
+{
+    static const uint8_t cob[CO_N_TPDO] = {CO_VAR_TPDO1_COB_ID, CO_VAR_TPDO2_COB_ID,
+                                           CO_VAR_TPDO3_COB_ID, CO_VAR_TPDO4_COB_ID,
+                                           CO_VAR_TPDO5_COB_ID};
+    for (uint8_t k = 0; k < fw.n_axes; k++)
+        for (uint8_t i = 0; i < CO_N_TPDO; i++) {
+            uint32_t v = fw.can[k].var[cob[i]];
+            if (!(v & CO_PDO_COB_INVALID) && (v & CO_COB_ID_MASK) == id)
+                return 1;
+        }
+    return 0;
+}
+
 /* What every frame the firmware sent since the clear must be; `resets`: bit k, node k + 1 was
  * reset (its boot-up is due); `sdo_asked`: bit k, node k + 1 got an SDO request. */
 static void check_frames(uint8_t resets, uint8_t sdo_asked, const char *what)
@@ -113,7 +129,7 @@ static void check_frames(uint8_t resets, uint8_t sdo_asked, const char *what)
             if (f->cob_id == CO_COB_SDO_TX + id)
                 FUZZ_CHECK((sdo_asked >> k) & 1u, "%s: an SDO answer of node %u unasked", what,
                            id);
-            if (f->cob_id == CO_COB_EMCY + id)
+            if (f->cob_id == CO_COB_EMCY + id && !tpdo_can_id(f->cob_id))
                 FUZZ_CHECK(f->len == 8u, "%s: EMCY of node %u with %u bytes", what, id, f->len);
         }
     }
