@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from host.arm.impedance import (
+    DEFAULT_FRICTION_SPEED_RAD_S,
     Gains,
     ImpedanceController,
     ImpedanceError,
@@ -138,15 +139,27 @@ def test_currents_are_clamped_at_the_current_limit_and_the_integral_held():
     np.testing.assert_allclose(out.force_n, 1000.0 * np.array([0.0, 0.0, 1.0]))  # I = 0
 
 
-def test_friction_feed_forward_only_while_the_shaft_turns():
-    """f tau_c tanh(N q' / w_f) at the motor: nothing at rest, the motor's Coulomb friction
-    (35.5 mN m, 0.289 A) when it turns well above w_f."""
-    ctl = controller(Gains.teach(), gravity=False, friction_share=1.0)
+def test_friction_feed_forward_only_while_something_acts_on_a_turning_shaft():
+    """f h tau_c tanh(N q' / w_f) at the motor (host/csrc/impedance.h): nothing at rest, nothing
+    on a turning shaft that nothing acts on (the observer's first step: r = 0), the motor's
+    Coulomb friction (35.5 mN m, 0.289 A) on a joint that a push sets turning (the momentum
+    observer sees more motion than the drives explain) and on one a hand brakes, nothing on the
+    joints that do not turn."""
     q = (0.1, 0.4, -0.8)
+    coasting = controller(Gains.teach(), gravity=False, friction_share=1.0)
+    first = coasting.step(0.0, q, [0.5, 0, 0], fk(q), [0, 0, 0])
+    assert first.external_nm[0] == 0.0
+    np.testing.assert_allclose(first.current_a, 0.0, atol=1e-15)
+    ctl = controller(Gains.teach(), gravity=False, friction_share=1.0)
     at_rest = ctl.step(0.0, q, [0, 0, 0], fk(q), [0, 0, 0])
     np.testing.assert_allclose(at_rest.current_a, 0.0, atol=1e-15)
-    moving = ctl.step(0.002, q, [0.5, -0.5, 0.5], fk(q), [0, 0, 0])
-    np.testing.assert_allclose(moving.current_a, [0.289, -0.289, 0.289], atol=1e-4)
+    pushed = ctl.step(0.002, q, [0.5, 0, 0], fk(q), [0, 0, 0])
+    assert pushed.external_nm[0] > 1.0
+    np.testing.assert_allclose(pushed.current_a, [0.289, 0.0, 0.0], atol=1e-4)
+    braked = ctl.step(0.004, q, [0.02, 0, 0], fk(q), [0, 0, 0])  # still turning
+    assert braked.external_nm[0] < -1.0
+    turning = math.tanh(ctl.drives[0].ratio * 0.02 / DEFAULT_FRICTION_SPEED_RAD_S)
+    assert braked.current_a[0] == pytest.approx(0.289 * turning, rel=1e-3)
 
 
 def test_the_feed_forward_is_the_inverse_dynamics_with_the_rotor_inertia():

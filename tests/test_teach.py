@@ -14,6 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from host.arm.impedance import Gains
 from host.arm.points import PointsFileError
 from host.arm.teach import Recorder, TaughtPoint, read_taught, write_points
 from host.cli import main
@@ -128,7 +129,7 @@ def test_teach_mode_meets_the_goals_where_gravity_compensation_alone_does_not(st
     """The scenario on the model: with only gravity compensated (seed 000's teach mode) the hand
     feels the drives' friction and reflected inertia, most near the singular P4/P5 (measured:
     median 6.2 N, peak 89 N, error median 13 mm / max 172 mm, near the seed's ~10 N, 80 N, 0.05
-    and 0.15 m); with the hand-guiding terms the goals hold (measured 2.7 N, 13.5 N, 5.2 mm) and
+    and 0.15 m); with the hand-guiding terms the goals hold (measured 3.6 N, 14.4 N, 6.9 mm) and
     every hand point is taught within 2 cm."""
     teach, plain = studies["teach"].figures, studies["plain"].figures
     for f in (teach, plain):
@@ -138,6 +139,48 @@ def test_teach_mode_meets_the_goals_where_gravity_compensation_alone_does_not(st
     assert teach["points_taught"] == 8 and teach["taught_error_max_m"] < 0.03
     assert not plain["goals_met"] and plain["reaction_force_peak_n"] > 40
     assert plain["reaction_force_peak_n"] > 3 * teach["reaction_force_peak_n"]
+
+
+def _held(x, seconds, rate_hz=500.0):
+    from host.studies.impedance_model import DesiredPath
+
+    n = int(seconds * rate_hz) + 1
+    return DesiredPath(np.arange(n) / rate_hz, np.tile(x, (n, 1)), np.zeros((n, 3)))
+
+
+def _release_into(options):
+    """A stiff pull sets the arm moving (0.49 m/s at the end effector), then the teach
+    controller with `options` takes over with nothing pushing: (time until the end effector
+    is last faster than the recorder's rest speed, distance it travelled), 3 s of teach mode."""
+    from host.arm.teach import REST_SPEED_M_S, teach_options
+    from host.studies.impedance_model import ModelLoop
+    from host.studies.teach import START_M
+
+    loop = ModelLoop("seed3dof")
+    q0 = loop.start_q(START_M)
+    plant, x0 = loop.plant(q0), loop.chain.position(q0)
+    loop.run(loop.controller(Gains(400.0, 20.0, 0.0)), _held(x0 + [0.0, 0.0, 0.3], 0.4),
+             plant=plant)
+    run = loop.run(loop.controller(Gains.teach(), **teach_options(loop.chain, **options)),
+                   _held(x0, 3.0), plant=plant)
+    J = loop.chain.jacobian(run.q)[:, :3, :]
+    speed = np.linalg.norm(np.einsum("kij,kj->ki", J, run.qd), axis=1)
+    assert speed[0] > 0.3  # the arm was moving when teach mode started
+    moving = np.flatnonzero(speed > REST_SPEED_M_S)
+    travel = np.linalg.norm(loop.chain.position(run.q[-1]) - loop.chain.position(run.q[0]))
+    return float(run.t_s[moving[-1]]), float(travel)
+
+
+def test_teach_mode_lets_an_arm_that_nothing_pushes_come_to_rest():
+    """The friction feed-forward acts only while the observer sees a push along the motion: an
+    arm still moving when teach mode starts (or that the hand lets go of) stops no later and no
+    farther than with gravity compensation alone (measured: 0.57 s, 0.12 m against 0.71 s,
+    0.14 m; a feed-forward whenever the shaft turned let it coast 1.06 s, 0.29 m)."""
+    teach_s, teach_m = _release_into({})
+    plain_s, plain_m = _release_into({"friction_share": 0.0, "assist": 0.0,
+                                      "singular_torque_nm": 0.0})
+    assert teach_s < 3.0 - 1.0  # at rest, and for the last second
+    assert teach_s <= plain_s and teach_m <= plain_m
 
 
 def test_study_cli_json_report_and_exit_status(tmp_path, capsys):

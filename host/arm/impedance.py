@@ -82,6 +82,11 @@ class Gains:
         return cls(0.0, 0.0, 0.0)
 
 
+# What `hilbridge impedance` and `teach play` move with unless told: seed 001 Table 4's Bees
+# result for the sinusoidal trajectory (k = 245.37, b = 44.91, i = 19.44), rounded.
+SEED001_BEES_GAINS = Gains(245.0, 45.0, 19.0)
+
+
 @dataclass(frozen=True)
 class JointDrive:
     """What the controller needs of one joint's drive: its gearbox, its motor's Kt, the motor-side

@@ -27,6 +27,7 @@ import signal
 
 import numpy as np
 
+from host.arm.impedance import SEED001_BEES_GAINS, Gains, ImpedanceController
 from host.arm.impedance_loop import target_of
 from host.arm.trajectory import PROFILES, sequence
 from host.cli.command import Command, json_text
@@ -51,7 +52,8 @@ def add_loop_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
-def add_gains(p: argparse.ArgumentParser, k: float, b: float, i: float) -> None:
+def add_gains(p: argparse.ArgumentParser, default: Gains = SEED001_BEES_GAINS) -> None:
+    k, b, i = default.k_n_m, default.b_n_s_m, default.i_n_m_s
     p.add_argument("--k", type=non_negative(float), default=k, metavar="N/M",
                    help=f"stiffness k, N/m (default {k:g})")
     p.add_argument("--b", type=non_negative(float), default=b, metavar="NS/M",
@@ -110,7 +112,7 @@ class Impedance(Command):
     def add_arguments(self, p: argparse.ArgumentParser) -> None:
         for axis in ("x", "y", "z"):
             p.add_argument(axis, type=finite, metavar=axis.upper(), help=f"{axis}, m (base frame)")
-        add_gains(p, 245.0, 45.0, 19.0)
+        add_gains(p)
         p.add_argument("--duration", type=positive(float, at_most=3600), default=3.0,
                        metavar="S", help="time for the desired position to get there (default 3)")
         p.add_argument("--settle", type=non_negative(float), default=2.0, metavar="S",
@@ -121,7 +123,6 @@ class Impedance(Command):
 
     def run(self, args) -> int:
         from host.arm.ik import solve_position
-        from host.arm.impedance import Gains, ImpedanceController
 
         chain, robot = _load(args.robot)
         target = np.array([args.x, args.y, args.z])

@@ -73,7 +73,7 @@ class Teach(Command):
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
         play.add_argument("file", type=Path, metavar="FILE", help="taught points")
-        add_gains(play, 245.0, 45.0, 19.0)
+        add_gains(play)
         play.add_argument("--segment", type=positive(float, at_most=3600.0), default=3.0,
                           metavar="S", help="seconds to each point (default 3)")
         play.add_argument("--dwell", type=non_negative(float), default=1.0, metavar="S",

@@ -29,7 +29,8 @@ int hb_imp_init(hb_imp_t *c, const hb_imp_params_t *p)
           finite_nonneg(p->integral_force_N) &&
           finite_nonneg(p->friction_share) && p->friction_share <= 1.0 &&
           p->friction_speed_rad_s > 0.0 && finite_nonneg(p->assist) &&
-          (p->assist == 0.0 || (p->observer_gain_1_s > 0.0 && isfinite(p->observer_gain_1_s))) &&
+          ((p->assist == 0.0 && p->friction_share == 0.0) ||
+           (p->observer_gain_1_s > 0.0 && isfinite(p->observer_gain_1_s))) &&
           finite_nonneg(p->singular_w0) && finite_nonneg(p->singular_torque_Nm) &&
           finite_nonneg(p->singular_damping_Nm_s))) {
         return -1;
@@ -150,6 +151,14 @@ static void singularity_barrier(const hb_imp_t *c, const double *q, const double
     }
 }
 
+/* h_k of impedance.h: the share of joint j's Coulomb friction that the external torque r_Nm
+ * (the observer's estimate, either way) matches. */
+static double pushed_share(const hb_imp_params_t *p, uint32_t j, double r_Nm)
+{
+    double friction_Nm = p->efficiency[j] * p->ratio[j] * p->tau_c_Nm[j];
+    return friction_Nm > 0.0 ? fmin(1.0, fabs(r_Nm) / friction_Nm) : 1.0;
+}
+
 /* The momentum observer's r at this step (impedance.h); g is G(q). */
 static void observe(hb_imp_t *c, const arm_kin_t *kin, const double *qd, const double *g,
                     double dt)
@@ -231,11 +240,11 @@ void hb_imp_step(hb_imp_t *c, double t_s, const double *q, const double *qd, con
 
     /* tau = J^T F (eq. 15) + G(q) + tau_ff (+ alpha r + tau_s: hand guiding) */
     double g[N_MAX] = {0.0}, tau_dyn[N_MAX] = {0.0};
-    if (p->gravity || p->assist > 0.0) {
+    if (p->gravity || p->assist > 0.0 || p->friction_share > 0.0) {
         double zero[N_MAX] = {0.0};
         arm_rnea(&c->model, &kin, zero, NULL, NULL, p->arm.gravity_m_s2, g);
     }
-    if (p->assist > 0.0) {
+    if (p->assist > 0.0 || p->friction_share > 0.0) {
         observe(c, &kin, qd, g, dt);
     }
     singularity_barrier(c, q, qd, c->tau_singular_Nm);
@@ -247,9 +256,10 @@ void hb_imp_step(hb_imp_t *c, double t_s, const double *q, const double *qd, con
         double tau = Jv[0][j] * c->F[0] + Jv[1][j] * c->F[1] + Jv[2][j] * c->F[2] + tau_dyn[j] +
                      (tau_ff ? tau_ff[j] : 0.0);
         c->tau_Nm[j] = tau;
-        double w = p->ratio[j] * qd[j];
+        double turning = tanh(p->ratio[j] * qd[j] / p->friction_speed_rad_s);
         double tau_m = tau / (p->efficiency[j] * p->ratio[j]) +
-                       p->friction_share * p->tau_c_Nm[j] * tanh(w / p->friction_speed_rad_s);
+                       p->friction_share * pushed_share(p, j, c->r[j]) *
+                           p->tau_c_Nm[j] * turning;
         double i = tau_m / p->kt_Nm_A[j], lim = p->current_limit_A[j];
         if (i > lim || i < -lim) {
             i = i > lim ? lim : -lim;
@@ -257,8 +267,8 @@ void hb_imp_step(hb_imp_t *c, double t_s, const double *q, const double *qd, con
         }
         c->current_A[j] = current_A[j] = i;
         /* what the drive applies at the joint, as the observer models it */
-        c->tau_act_prev[j] = p->efficiency[j] * p->ratio[j] *
-                             (p->kt_Nm_A[j] * i - p->tau_c_Nm[j] * tanh(w / p->friction_speed_rad_s));
+        c->tau_act_prev[j] =
+            p->efficiency[j] * p->ratio[j] * (p->kt_Nm_A[j] * i - p->tau_c_Nm[j] * turning);
     }
     c->saturated = saturated;
     c->steps++;

@@ -14,10 +14,16 @@
  * geometric Jacobian (rigid_body.h: arm_jacobian_position), seed 001 eq. 14.
  *
  * Drives, per joint k (the arm plant's coupling, sim_device/csrc/arm.h, inverted):
- *     tau_motor = tau_k / (eta_k N_k) + f_k tau_c,k tanh(N_k q'_k / w_f)
+ *     tau_motor = tau_k / (eta_k N_k) + f_k h_k tau_c,k tanh(N_k q'_k / w_f)
+ *     h_k = min(1, |r_k| / (eta_k N_k tau_c,k))
  *     i_k = tau_motor / Kt_k,     clamped to +-current_limit_k
  * f_k (the friction share, 0..1) feeds the motor's Coulomb friction forward while the shaft
- * turns; at rest (|w| << w_f) it adds nothing and the friction holds the arm as it would.
+ * turns and something outside acts on the joint: h_k is the share of the joint's friction that
+ * the observer's external torque r_k (below) matches, in either direction, so that a hand that
+ * guides the arm feels no friction whether it drives or brakes.  At rest (|w| << w_f) it adds
+ * nothing and the friction holds the arm as it would; with nothing acting (a hand that lets go,
+ * an arm still moving when teach mode starts) it adds nothing and the friction stops the arm,
+ * where a feed-forward whenever the shaft turned let it coast.
  *
  * Hand guiding (seed 000's teach mode, k = b = i = 0; both terms off by default):
  *  - assist: a momentum observer (De Luca & Mattone 2003) estimates the external joint torque,

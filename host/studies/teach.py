@@ -40,9 +40,9 @@ MODEL_START_S = 1.0
 # --wire: the host's time to connect, move the arm to START_M and enter teach mode before the
 # hand takes hold (hand.start_s is replaced by this), on the board's clock in lockstep, on the
 # wall clock in realtime (a loaded machine's imports and connect included). In lockstep the host
-# is in teach mode 0.8 s in, but the arm coasts for a while: it sagged while the torque was off
-# for the mode change, and teach mode feeds its friction forward while it moves (a hand taking
-# hold at 2 s met it at 0.64 m/s: 38 N); by 8 s it is at rest.
+# is in teach mode 5.6 s in (connect, the 3 s move to START_M and its settling, the switch to
+# Current mode, during which the arm sags with the torque off); the friction then stops what
+# moves, as teach mode feeds it forward only while the observer sees something act on a joint.
 WIRE_PREP_S = {"lockstep": 8.0, "realtime": 12.0}
 WIRE_RATE_HZ = 500.0
 # --wire: the bus watchdog; longer than the CLI's 0.1 s, so that a host stalled by a loaded
