@@ -1,6 +1,7 @@
 """`hilbridge tune --loop current`: the current loop's PI from R and L, mode 5's cascade on the
 closed current loop, verified on the lockstep emulator (host.tuning.current, current_session)."""
 
+import contextlib
 import json
 import math
 
@@ -11,6 +12,7 @@ from host.cli import main
 from host.cli.emulators import lockstep_emulator
 from host.tuning import current as cur
 from host.tuning.current_session import tune_current
+from host.tuning.experiments import ExperimentError
 from host.tuning.session import PlantSource, plant_source
 from motor_models.presets import get_drive
 
@@ -71,6 +73,28 @@ def test_a_design_for_the_wrong_motor_shows_on_the_emulator():
     assert out.failures[0].startswith("current step:")
 
 
+def test_an_axis_that_goes_to_its_safe_state_fails_the_session_naming_its_error():
+    """A board whose H-bridge reports a fault (EN/DIAG low: Hardware Error 0x10, torque off)
+    records the safe state, not the loop: the session stops with the bits named, rather than
+    comparing that record with the prediction."""
+
+    @contextlib.contextmanager
+    def bridge_fault(drives):
+        from host.dynamixel.client import DynamixelClient
+        from host.dynamixel.device import DynamixelDevice
+        from host.tuning.lockstep import LockstepTransport
+        from sim_device.board import Board
+
+        with Board(axes=len(drives), motor=drives, paced_uart=True,
+                   faults=["bridge:1"]) as board:
+            transport = LockstepTransport(board, baudrate=1_000_000)
+            yield DynamixelDevice(DynamixelClient(transport, reply_timeout_s=0.01), ids=[1])
+
+    with pytest.raises(ExperimentError, match=r"ID 1 stopped with Hardware Error Status 0x10 "
+                                              r"\(electrical_shock\)"):
+        tune_current(plant_source(motor="seed004"), emulator=bridge_fault)
+
+
 def test_cli_model_only_json():
     proc = tune("--motor", "seed004", "--loop", "current", "--json")
     assert proc.returncode == 0, proc.stderr
@@ -79,6 +103,19 @@ def test_cli_model_only_json():
     assert out["current"]["CURRENT_I_GAIN"] == 1047
     assert out["margins"]["velocity"]["pm_deg"] > 40
     assert "measured" not in out["current_step"]
+
+
+def test_cli_on_a_realtime_port_verifies_like_the_lockstep_emulator(emulator_factory, capsys):
+    """`--port` on `hilbridge emulate` (a pty, the wall clock): each sample carries the device's
+    tick (Realtime Tick), so the steps are timed by the board, and the current step and mode 5
+    step match their predictions as in lockstep (measured: 0.00 % and 0.44 %)."""
+    emu = emulator_factory("--axes", "1", "--motor", "seed004")
+    rc = main(["tune", "--motor", "seed004", "--loop", "current", "--port", emu.port, "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["ok"], out["failures"]
+    assert out["device"].endswith("(realtime)")
+    assert out["current_step"]["mismatch_pct"] < 2.0
+    assert abs(out["cascade_step"]["final"] - 200) <= out["cascade_step"]["reach_tol_counts"]
 
 
 @pytest.mark.parametrize("argv, fragment", [

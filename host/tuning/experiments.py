@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from host import control_table as ct
-from host.errors import HilbridgeError
+from host.errors import HilbridgeError, decode_hardware_error
 from host.tuning import relay as relay_mod
 from host.tuning.discrete import FirmwareLoop
 from host.tuning.gains import PID, POSITION_GAIN_ITEMS
@@ -230,6 +230,17 @@ class DeviceExperiments:
         self._write("TORQUE_ENABLE", 1)
         self.clock.sleep(IDLE_TICKS * self.tick_s)
 
+    def _check_no_hardware_error(self) -> None:
+        """ExperimentError naming the bits when the axis went to its safe state during the
+        record (docs/faults.md): what it recorded after that is the safe state's, not the loop's."""
+        status = self._read("HARDWARE_ERROR_STATUS")
+        if status:
+            names = ", ".join(decode_hardware_error(status)) or "unknown bits"
+            raise ExperimentError(
+                f"ID {self.id} stopped with Hardware Error Status 0x{status:02X} ({names}) during "
+                "the experiment: its record is the safe state's (docs/faults.md); REBOOT clears it"
+            )
+
     def _response(self, prepare, write, t_end: float, acted, after=None, sample=None):
         """Inside restored(): prepare(), then write(y0) the input that starts the experiment at the
         sampled position y0, record t_end s, after(). (record, the tick that first applied the
@@ -242,6 +253,7 @@ class DeviceExperiments:
                 write(y0)
                 rec = self._record(int(math.ceil(t_end / self.tick_s)) + 1, tick0=tick_before,
                                    sample=sample)
+                self._check_no_hardware_error()
                 if after is not None:
                     after()
             first = _first_acting_tick(rec, tick_before, acted(rec))
