@@ -3,7 +3,7 @@
 Planners (PLANNERS) and their parameters, with the defaults used when one is not given:
     rrt          step, goal_bias=0.1
     rrt-connect  step
-    rrt-star     step, goal_bias=0.05, iterations=500
+    rrt-star     step, goal_bias=0.05, iterations=300
     prm          samples=400, k=10, lazy=True
     astar        cell_size=5 map cells, connections=8 (4, 8, 16 or a connection matrix)
 step defaults to STEP_FRACTION of the space's box diagonal (28 map units on the 500 x 500 map,

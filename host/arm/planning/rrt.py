@@ -136,7 +136,7 @@ def rrt_connect(space, start, goals, budget: Budget, rng: np.random.Generator, *
 
 
 def rrt_star(space, start, goals, budget: Budget, rng: np.random.Generator, *, step: float,
-             goal_bias: float = 0.05, iterations: int = 500) -> Search:
+             goal_bias: float = 0.05, iterations: int = 300) -> Search:
     d = space.dim
     volume = float(np.prod(space.upper - space.lower))
     unit_ball = math.pi ** (d / 2) / math.gamma(d / 2 + 1)
