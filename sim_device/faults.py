@@ -19,7 +19,9 @@ in seconds of board time (default from 0, to the end). Kinds and their VALUE:
     supply=V                  the supply at V (a sag; below 6 V the board browns out and resets)
     brownout                  the supply at 0 V (then back: the board starts again)
     ambient=C                 the motors' ambient temperature, deg C (the thermal model's)
-    unplug                    the pty closed (needs DURATION: then a new one; `hilbridge emulate`)
+    unplug@START+DURATION     the pty closed at START, a new one after DURATION (the USB adapter
+                              unplugged and back: sim_device.realtime.PtyServer, `hilbridge
+                              emulate --link`); the board runs on
 
 Every random draw comes from one generator seeded with the board's fault seed: the same seed, specs
 and host traffic give the same faults. The C side is sim_device/csrc/faults.h.
@@ -168,11 +170,14 @@ class FaultEvent:
     id: int | None
     what: int
     value: float
+    note: str = ""  # what happened, in words (the pty server's events)
 
     def __str__(self) -> str:
         wire = self.kind in ("loss", "flip")  # (their id is the direction)
         who = f" ID {self.id}" if self.id is not None and not wire else ""
-        if self.what == STARTS:
+        if self.note:
+            text = {STARTS: "starts, ", ENDS: "ends, "}.get(self.what, "") + self.note
+        elif self.what == STARTS:
             text = f"starts ({self._value()})" if self._value() else "starts"
         elif self.what == ENDS:
             text = "ends"

@@ -74,7 +74,9 @@ def test_list_motors():
     (["--physics-dt-us", "0"], "physics_dt"),
     (["--fault", "bogus"], "unknown kind 'bogus'"),
     (["--fault", "stall:5"], "ID 5"),
-    (["--fault", "unplug@1+1"], "not served yet"),
+    (["--fault", "unplug@1"], "needs a duration"),
+    (["--fault", "unplug:2@1+1"], "not an axis' fault"),
+    (["--fault", "unplug@1+1", "--trace", "/nonexistent/t.jsonl"], "drop --trace"),
 ])
 def test_bad_arguments_give_one_line(args, expected):
     run = _hilbridge(*args)

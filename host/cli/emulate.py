@@ -137,22 +137,48 @@ def _axes_board(args):
         raise UsageError(str(exc)) from None
 
 
-def _add_faults(board, args) -> None:
-    """--fault-seed, then each --fault into the board's schedule (sim_device/faults.py)."""
+def _add_faults(board, args) -> list:
+    """--fault-seed, then each --fault into the board's schedule (sim_device/faults.py); the
+    pty server's own faults (unplug) are returned for it."""
     if not args.fault:
-        return
+        return []
     from sim_device.faults import PTY_KINDS, parse_fault
 
     board.set_fault_seed(args.fault_seed)
+    served = []
     for spec in args.fault:
         try:
             fault = parse_fault(spec)
-            if fault.kind in PTY_KINDS:
-                raise ValueError(f"fault {spec}: {fault.kind} is not served yet (docs/faults.md)")
-            board.add_fault(fault)
+            if fault.kind not in PTY_KINDS:
+                board.add_fault(fault)
+            elif args.trace:
+                raise ValueError(f"fault {spec}: --trace's recording proxy keeps its pty; "
+                                 f"{fault.kind} needs the emulator's own (drop --trace)")
+            else:
+                served.append(fault)
         except ValueError as exc:
             board.close()
             raise UsageError(f"--fault: {exc}") from None
+    return served
+
+
+def _on_port(link: str | None):
+    """What the server calls when an unplug closes its pty (None) and when a new one is served:
+    --link removed and made again, the new path printed as a `serial:` line."""
+
+    def on_port(port: str | None) -> None:
+        if port is None:
+            if link and os.path.islink(link):
+                os.unlink(link)
+            return
+        if link:
+            try:
+                _make_link(link, port)
+            except HilbridgeError as exc:
+                print(f"{PROG}: {exc}", file=sys.stderr, flush=True)
+        print(f"serial: {port}", flush=True)
+
+    return on_port
 
 
 def _make_board(args):
@@ -244,9 +270,10 @@ def _shutdown(server, board, link: str | None, port: str, can_bus=None,
         if can_bus is not None:
             can_bus.stop()
         if link:
-            _remove_link(link, port)
+            _remove_link(link, server.port or port)
         if fault_log:  # the server has stopped: the log is the board's alone now
-            for event in board.fault_events():
+            events = sorted([*board.fault_events(), *server.events], key=lambda e: e.t_s)
+            for event in events:
                 print(f"fault: {event}", file=sys.stderr)
         board.close()
 
@@ -334,14 +361,15 @@ class Emulate(Command):
             signal.signal(sig, lambda *_: stop.set())
         board, label = _make_board(args)
         try:
-            _add_faults(board, args)
+            unplugs = _add_faults(board, args)
             can_bus = _start_can(args)
         except BaseException:
             board.close()
             raise
         if args.tier == "avr":
             from sim_device.avr.serve import AvrPtyServer as PtyServer
-        server = PtyServer(board, can=can_bus) if can_bus is not None else PtyServer(board)
+        server = PtyServer(board, can=can_bus,
+                           unplugs=unplugs, on_port=_on_port(args.link))
         port = server.start()
         recorder = None
         try:
