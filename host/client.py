@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from host import control_table
-from host.errors import UnknownItem
+from host.errors import UnknownItem, VerifyError
 from host.items import Item
 
 
@@ -40,6 +40,13 @@ def resolve_item(item: str | Item) -> Item:
         raise UnknownItem(item) from None
 
 
+def check_read_back(axis_id: int, item: Item, written: int, read: int) -> None:
+    """VerifyError naming the item when the value read back after a write is not the one
+    written (the device clamped, refused or never got it)."""
+    if read != written:
+        raise VerifyError(axis_id, item.name, item.address, written, read)
+
+
 class Link(Protocol):
     """The client's link (a byte transport, a CAN bus): named by `channel` in messages."""
 
@@ -58,8 +65,9 @@ class Client(Protocol):
 
     def read_item(self, axis_id: int, item: str | Item) -> int: ...
 
-    def write_item(self, axis_id: int, item: str | Item, value: int) -> None: ...
+    def write_item(self, axis_id: int, item: str | Item, value: int,
+                   verify: bool = False) -> None: ...
 
-    def write(self, axis_id: int, address: int, data: bytes) -> None: ...
+    def write(self, axis_id: int, address: int, data: bytes, verify: bool = False) -> None: ...
 
     def close(self) -> None: ...

@@ -56,6 +56,7 @@ def connect(
     ids: Iterable[int] | None = None,
     timeout_s: float = 0.1,
     interface: str | None = None,
+    retries: int | None = None,
     **link_options,
 ) -> Device:
     """Open `port` on `face` (default: the face the port names, face_of) and find its axes
@@ -70,6 +71,10 @@ def connect(
     robot: a Robot, a robot description (a path or a built-in name), "default" (the built-in
     3-axis description, applied when the device reports hilbridge's model number) or None
     (counts only).
+
+    retries: how often a request whose answer is lost is sent again where that is safe (None:
+    the face's default; host.dynamixel.client.RETRY_SAFE, docs/faults.md); the Dynamixel face
+    also reopens a vanished port for reopen_timeout_s (a link option, default 5 s).
     """
     if interface == "can":
         face = face or "canopen"
@@ -77,6 +82,10 @@ def connect(
         link_options.setdefault("transport", interface)
     if not timeout_s > 0 or not math.isfinite(timeout_s):
         raise UsageError(f"timeout_s must be a positive number of seconds, got {timeout_s!r}")
+    if retries is not None:
+        if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+            raise UsageError(f"retries must be an integer >= 0, got {retries!r}")
+        link_options["retries"] = retries
     device_cls = face_class(face or face_of(port, link_options))
     client = device_cls.open_client(port, timeout_s=timeout_s, **link_options)
     try:

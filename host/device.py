@@ -21,8 +21,20 @@ from dataclasses import dataclass
 
 from host import control_table as ct
 from host import enums
-from host.client import Client, PingInfo
-from host.errors import ANY_ID, NoResponse, UnknownAxis, UsageError, ValueOutOfRange, WaitTimeout
+from host.client import Client, PingInfo, check_read_back
+from host.errors import (
+    ANY_ID,
+    AxisFailed,
+    CorruptResponse,
+    DeviceError,
+    NoResponse,
+    UnknownAxis,
+    UsageError,
+    ValueOutOfRange,
+    VerifyError,
+    WaitTimeout,
+    hardware_error_text,
+)
 from host.robot import Joint, Robot
 from host.tuning.lockstep import clock_of
 
@@ -88,8 +100,9 @@ class Axis:
     def read(self, item: str) -> int:
         return self._client.read_item(self.id, item)
 
-    def write(self, item: str, value: int) -> None:
-        self._client.write_item(self.id, item, value)
+    def write(self, item: str, value: int, verify: bool = False) -> None:
+        """Write an item (raw units); verify: read it back, VerifyError when it differs."""
+        self._client.write_item(self.id, item, value, verify=verify)
 
     def enable(self) -> None:
         self.write("torque_enable", 1)
@@ -114,10 +127,12 @@ class Axis:
         if torque:
             self.enable()
 
-    def goal_position(self, counts: int | None = None, *, rad: float | None = None) -> int:
-        """Send one Goal Position (WRITE, answered) in counts or joint radians; returns counts."""
+    def goal_position(self, counts: int | None = None, *, rad: float | None = None,
+                      verify: bool = False) -> int:
+        """Send one Goal Position (WRITE, answered) in counts or joint radians; returns counts.
+        verify: read it back (VerifyError when the axis holds another)."""
         counts = self.device.goal_counts(self.id, counts, rad=rad)
-        self.write("goal_position", counts)
+        self.write("goal_position", counts, verify=verify)
         self.device.goals[self.id] = counts
         return counts
 
@@ -132,6 +147,32 @@ class Axis:
 
     def wait_reached(self, tol: float = 20, timeout: float = 5.0, **kw) -> AxisState:
         return self.device.wait_reached(ids=[self.id], tol=tol, timeout=timeout, **kw)[self.id]
+
+
+def axis_failures(call: Callable, *args):
+    """call(*args), an error of one axis (no answer after the client's retries, a broken one,
+    a refusal in its status) raised as AxisFailed naming the axis and the reason: what a goal
+    sequence reports."""
+    try:
+        return call(*args)
+    except (NoResponse, CorruptResponse, DeviceError) as exc:
+        dxl_id = getattr(exc, "id", None)
+        if dxl_id is None or dxl_id == ANY_ID:
+            raise
+        raise AxisFailed(dxl_id, failure_reason(exc)) from exc
+
+
+def failure_reason(exc: Exception) -> str:
+    """What went wrong with an axis, in the words of a goal sequence's error."""
+    if isinstance(exc, NoResponse):
+        tries = f"after {exc.tries} tries" if exc.tries > 1 else (
+            f"within {exc.timeout_s * 1000:.0f} ms")
+        return f"no status to {exc.instruction} {tries}"
+    if isinstance(exc, DeviceError):
+        return f"{exc.instruction} refused: {exc.meaning}" + (
+            " (alert: hardware error status set)" if exc.alert else "")
+    text = str(exc)
+    return text.split(": ", 1)[1] if text.startswith("ID ") else text
 
 
 class Device:
@@ -213,12 +254,21 @@ class Device:
         for i in self._ids(ids):
             self.axes[i].disable()
 
-    def sync_goals(self, goals: Mapping[int, int]) -> None:
+    def sync_goals(self, goals: Mapping[int, int], verify: bool = False) -> None:
         """Goal Position (counts) for several axes at once, without an answer: limits are
-        checked here, before anything is sent."""
+        checked here, before anything is sent. verify: read the goals back, VerifyError naming
+        the first axis whose Goal Position holds another value (lost, clamped or refused)."""
         counts = {i: self.goal_counts(i, c) for i, c in goals.items()}
         self._send_goals(counts)
         self.goals.update(counts)
+        if verify:
+            held = self.read_goals(counts)
+            for i, c in counts.items():
+                check_read_back(i, ct.GOAL_POSITION, c, held[i])
+
+    def read_goals(self, ids: Iterable[int]) -> dict[int, int]:
+        """The Goal Position each axis holds (counts)."""
+        return {i: self.client.read_item(i, ct.GOAL_POSITION) for i in ids}
 
     def sync_goals_rad(self, goals: Mapping[int, float]) -> dict[int, int]:
         """sync_goals of joint angles (rad); returns the counts sent."""
@@ -253,7 +303,12 @@ class Device:
         goal (default: the goals last sent), sleeping poll_s between polls. on_poll(states,
         elapsed_s) sees every poll. Raises WaitTimeout after timeout seconds -- of the device's
         own time on a lockstep board (host.tuning.lockstep.clock_of): there the host's time says
-        nothing of how far the board has run."""
+        nothing of how far the board has run.
+
+        An axis that cannot get there fails the wait at once with AxisFailed naming it and the
+        reason: a hardware error that switched its torque off, a goal this device sent that the
+        axis does not hold (lost on the wire: sent once more as an answered WRITE, then read
+        back) or refuses, an axis that no longer answers (after the client's retries)."""
         if goals is None:
             ids = self._ids(ids if ids is not None else self.goals)
             missing = [i for i in ids if i not in self.goals]
@@ -268,21 +323,50 @@ class Device:
             raise UsageError(f"timeout must be zero or more seconds, got {timeout!r}")
         clock = clock_of(self.client.transport)  # a lockstep board's time, or the wall's
         start = clock.now()
+        checked: set[int] = set()  # axes whose held goal was read back in this wait
         while True:
-            states = self.read_state(goals)
+            states = axis_failures(self.read_state, goals)
             elapsed = clock.now() - start
             if on_poll is not None:
                 on_poll(states, elapsed)
             errors = {i: abs(states[i].position - g) for i, g in goals.items()}
             if all(e <= tols[i] for i, e in errors.items()):
                 return states
+            for i, g in goals.items():
+                if errors[i] > tols[i]:
+                    axis_failures(self._check_axis, i, g, states[i], checked)
             if elapsed >= timeout:
                 worst = max(errors, key=errors.get)
+                hw = states[worst].hardware_error
                 raise WaitTimeout(
                     f"goal not reached within {timeout:g} s: ID {worst} is {errors[worst]} counts "
                     f"from {goals[worst]} (tolerance {tols[worst]:g})"
+                    + (f"; {self.hardware_error_text(hw)}" if hw else "")
                 )
             clock.sleep(poll_s)
+
+    def _check_axis(self, i: int, goal: int, state: AxisState, checked: set[int]) -> None:
+        """AxisFailed when axis i, not at `goal`, cannot get there: a hardware error with its
+        torque off, or a goal it does not take. A goal this device sent that the axis, at rest,
+        does not hold (its SYNC_WRITE lost) is sent again once, answered and read back."""
+        if state.hardware_error and not self.client.read_item(i, ct.TORQUE_ENABLE):
+            raise AxisFailed(i, f"{self.hardware_error_text(state.hardware_error)}, torque off: "
+                                f"stopped at {state.position}, goal {goal}")
+        if state.moving or i in checked or self.goals.get(i) != goal:
+            return
+        checked.add(i)
+        held = self.read_goals([i])[i]
+        if held != goal:
+            try:
+                self.axes[i].write(ct.GOAL_POSITION.name, goal, verify=True)
+            except VerifyError as exc:
+                raise AxisFailed(i, f"goal {goal} not taken: Goal Position reads {exc.read}"
+                                 ) from None
+
+    @staticmethod
+    def hardware_error_text(status: int) -> str:
+        """The face's words for an axis' hardware error value (AxisState.hardware_error)."""
+        return hardware_error_text(status)
 
     def close(self) -> None:
         self.client.close()

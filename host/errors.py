@@ -4,6 +4,8 @@ HilbridgeError
 ├── TransportError ── PortNotFound, PortError
 ├── NoResponse (also TimeoutError)        the device did not answer in time
 ├── CorruptResponse                       an answer arrived but was not a valid status packet
+├── VerifyError                           an item read back after a write holds another value
+├── AxisFailed                            an axis of a goal sequence cannot reach its goal
 ├── DeviceError                           the status packet's ERROR field was non-zero
 │   ├── ResultFail, InstructionError, CRCError, DataRangeError,
 │   └── DataLengthError, DataLimitError, AccessError
@@ -41,16 +43,43 @@ ANY_ID = 0xFE
 class NoResponse(HilbridgeError, TimeoutError):
     """No (complete) status packet arrived within the reply timeout."""
 
-    def __init__(self, dxl_id: int, instruction: str, timeout_s: float):
+    def __init__(self, dxl_id: int, instruction: str, timeout_s: float, tries: int = 1):
         self.id = dxl_id
         self.instruction = instruction
         self.timeout_s = timeout_s
+        self.tries = tries  # the request was sent this often (1 + the client's retries)
         who = "no device answered" if dxl_id == ANY_ID else f"no answer from ID {dxl_id} to"
-        super().__init__(f"{who} {instruction} within {timeout_s * 1000:.0f} ms")
+        text = f"{who} {instruction} within {timeout_s * 1000:.0f} ms"
+        super().__init__(text + (f", {tries} tries" if tries > 1 else ""))
 
 
 class CorruptResponse(HilbridgeError):
-    """Bytes arrived, but no valid status packet for the request could be recovered."""
+    """Bytes arrived, but no valid status packet for the request could be recovered; `id` the
+    axis that was asked (None when not known)."""
+
+    def __init__(self, message: str, dxl_id: int | None = None):
+        self.id = dxl_id
+        super().__init__(message)
+
+
+class VerifyError(HilbridgeError):
+    """A write verified by read-back: the item holds another value than the one written (the
+    device clamped or ignored it)."""
+
+    def __init__(self, dxl_id: int, item: str, address: int, written: int, read: int):
+        self.id, self.item, self.address = dxl_id, item, address
+        self.written, self.read = written, read
+        super().__init__(f"ID {dxl_id}: {item} ({address}) reads {read} after writing {written}")
+
+
+class AxisFailed(HilbridgeError):
+    """An axis of a goal sequence (a wait, a stream, a tour) stopped short of its goal for a
+    reason the device gave or its silence: `reason` says which."""
+
+    def __init__(self, dxl_id: int, reason: str):
+        self.id = dxl_id
+        self.reason = reason
+        super().__init__(f"axis {dxl_id}: {reason}")
 
 
 # Hardware Error Status (70) bits (firmware/core/enums.def).
@@ -60,6 +89,13 @@ HARDWARE_ERROR_BITS = AXIS_HW_ERRORS
 def decode_hardware_error(status: int) -> list[str]:
     """Names of the bits set in a Hardware Error Status value."""
     return [name for bit, name in HARDWARE_ERROR_BITS.items() if status & bit]
+
+
+def hardware_error_text(status: int) -> str:
+    """"Hardware Error 0x48 (encoder, control lost)": a Hardware Error Status value, its bits
+    named."""
+    names = ", ".join(decode_hardware_error(status)) or "no bit known"
+    return f"Hardware Error 0x{status:02x} ({names})"
 
 
 class DeviceError(HilbridgeError):

@@ -10,6 +10,7 @@ import errno
 import fcntl
 import os
 import select
+import termios
 import time
 
 import serial
@@ -23,6 +24,7 @@ class Transport:
     """A byte stream to a device. read() returns at most n bytes, fewer only after `timeout_s`."""
 
     name = "base"
+    reopenable = False  # reopen() can open the channel again
 
     def __init__(self, channel: str, timeout_s: float):
         self.channel = channel
@@ -37,6 +39,11 @@ class Transport:
     def reset_input(self) -> None:
         """Drop bytes already received (stale answers) before a new request."""
         raise NotImplementedError
+
+    def reopen(self) -> None:
+        """Close the link and open the same channel again with the same options (after an I/O
+        error: a USB adapter unplugged and back); TransportError while it is not there."""
+        raise PortError(f"{self.channel}: the {self.name} transport cannot be reopened")
 
     def set_timeout(self, timeout_s: float) -> None:
         self.timeout_s = timeout_s
@@ -64,9 +71,15 @@ class SerialTransport(Transport):
     is there yet. Same results and errors as pyserial's read/write; URLs go through pyserial."""
 
     name = "serial"
+    reopenable = True
 
     def __init__(self, channel: str, timeout_s: float = 0.1, baudrate: int = DEFAULT_BAUDRATE):
         super().__init__(channel, timeout_s)
+        self.baudrate = baudrate
+        self._open()
+
+    def _open(self) -> None:
+        channel, timeout_s, baudrate = self.channel, self.timeout_s, self.baudrate
         if "://" not in channel and not os.path.exists(channel):
             raise PortNotFound(f"port {channel} does not exist")
         # a bus has one master: lock device nodes (flock) so a second host fails clearly
@@ -157,7 +170,18 @@ class SerialTransport(Transport):
         return got
 
     def reset_input(self) -> None:
-        self.serial.reset_input_buffer()
+        try:
+            self.serial.reset_input_buffer()
+        except (serial.SerialException, OSError, termios.error) as exc:  # (a vanished tty)
+            raise PortError(f"flushing {self.channel} failed: {exc}") from exc
+
+    def reopen(self) -> None:
+        try:
+            self.serial.close()
+        except (serial.SerialException, OSError):
+            pass  # the device has gone already: its descriptor is closed all the same
+        self._fd = None  # (until opened again: the number may be another file's by then)
+        self._open()
 
     def set_timeout(self, timeout_s: float) -> None:
         # pyserial reconfigures the tty on every assignment: only assign on change

@@ -368,7 +368,7 @@ def test_sync_read_gives_up_after_one_timeout_when_silent_two_when_partial(monke
                                                                           error):
     transport = ClockedTransport(answers)
     monkeypatch.setattr(client_module, "time", SimpleNamespace(monotonic=lambda: transport.now_s))
-    client = DynamixelClient(transport, reply_timeout_s=0.05)
+    client = DynamixelClient(transport, reply_timeout_s=0.05, retries=0)  # (one try's cost)
     with pytest.raises((errors.NoResponse, errors.CorruptResponse), match=error):
         client.sync_read_item([1, 2], "present_position")
     assert transport.now_s == pytest.approx(0.05 * (1 + bool(answers)))

@@ -45,7 +45,7 @@ def sdk_bytes(op) -> list[bytes]:
 
 def host_bytes(op) -> list[bytes]:
     transport = ScriptedTransport()
-    client = DynamixelClient(transport, reply_timeout_s=0.0)
+    client = DynamixelClient(transport, reply_timeout_s=0.0, retries=0)  # (one packet each)
     try:
         op(client)
     except Exception:  # no answer comes; only the bytes sent matter here

@@ -106,7 +106,8 @@ def test_parser_waits_for_the_rest_of_a_packet():
 
 @pytest.mark.parametrize("code", sorted(errors.DEVICE_ERRORS))
 def test_error_status_raises_precise_exception(code):
-    client = DynamixelClient(ScriptedTransport([p.build_status(1, code | 0x80)]))
+    # (retries=0: a CRC Error status is sent again by default, test_crc_error_status_is_resent)
+    client = DynamixelClient(ScriptedTransport([p.build_status(1, code | 0x80)]), retries=0)
     with pytest.raises(errors.DEVICE_ERRORS[code]) as info:
         client.write_item(1, "goal_position", 10)
     assert info.value.id == 1 and info.value.instruction == "WRITE" and info.value.alert

@@ -26,7 +26,7 @@ import numpy as np
 
 from host.arm.ik import Articulated3R, JointLimitError, ik_track, solve_position
 from host.arm.trajectory import Trajectory, cartesian_line, sequence
-from host.device import Device
+from host.device import Device, axis_failures
 from host.errors import HilbridgeError
 from host.robot import Robot
 from host.tuning.lockstep import clock_of
@@ -89,7 +89,14 @@ def stream(dev: Device, robot: Robot, traj_t: np.ndarray, q_samples: np.ndarray,
     """Send q_samples[k] (one goal set) at traj_t[k] after the first, reading the joints back
     after every goal; then wait until every joint is within tol_counts of the last goal. Times
     are the device's clock (host.tuning.lockstep.clock_of: a lockstep board's own). Torque is
-    switched on first and left on (the arm would fall)."""
+    switched on first and left on (the arm would fall). It completes or raises: an axis that
+    fails (no answer after the client's retries, a refusal, a hardware error) as AxisFailed
+    naming it and the reason (host.device.axis_failures), a goal not reached as WaitTimeout."""
+    return axis_failures(_stream, dev, robot, traj_t, q_samples, tol_counts, timeout_s)
+
+
+def _stream(dev: Device, robot: Robot, traj_t: np.ndarray, q_samples: np.ndarray,
+            tol_counts: float, timeout_s: float) -> StreamResult:
     ids = [j.id for j in robot.joints]
     clock = clock_of(dev.client.transport)  # a lockstep board runs only while the host waits
     dev.enable(ids)

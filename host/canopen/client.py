@@ -32,7 +32,7 @@ from host import control_table as ct
 from host import enums
 from host.canopen.bus import CanTransport
 from host.canopen.eds import EDS_PATH
-from host.client import PingInfo, resolve_item
+from host.client import PingInfo, check_read_back, resolve_item
 from host.device import MODE_NAMES
 from host.errors import (
     AccessError,
@@ -169,9 +169,10 @@ class CanopenClient:
     write_item) goes through ITEM_OBJECTS by SDO; errors are the host's (NoResponse, SdoAbort)."""
 
     def __init__(self, transport: CanTransport, reply_timeout_s: float = 0.1,
-                 eds: str | Path = EDS_PATH):
+                 eds: str | Path = EDS_PATH, retries: int = 1):
         self.transport = transport
         self.reply_timeout_s = reply_timeout_s
+        self.retries = retries  # an SDO request sent again after a timeout (canopen MAX_RETRIES)
         self.eds = str(eds)
         self.network = canopen.Network(transport.bus)
         self.network.connect()
@@ -183,6 +184,7 @@ class CanopenClient:
         if node_id not in self.nodes:
             node = canopen.BaseNode402(node_id, self.eds)
             node.sdo.RESPONSE_TIMEOUT = self.reply_timeout_s
+            node.sdo.MAX_RETRIES = self.retries
             self.network.add_node(node)
             self.nodes[node_id] = node
             self.alerts[node_id] = False
@@ -286,18 +288,24 @@ class CanopenClient:
         """0x6075 motor rated current: the axis' Current Limit (38), mA."""
         return self.upload(node_id, RATED_CURRENT)
 
-    def write_item(self, node_id: int, item: str | Item, value: int) -> None:
-        """Write a raw value; outside the item's range it is refused before sending."""
+    def write_item(self, node_id: int, item: str | Item, value: int, verify: bool = False
+                   ) -> None:
+        """Write a raw value; outside the item's range it is refused before sending. verify:
+        read it back (SDO), VerifyError when it differs."""
         it, obj = self._object(item)
         self._write(node_id, it, obj, it.check(value))
+        if verify:
+            check_read_back(node_id, it, value, self.read_item(node_id, it))
 
-    def write(self, node_id: int, address: int, data: bytes) -> None:
+    def write(self, node_id: int, address: int, data: bytes, verify: bool = False) -> None:
         """The Dynamixel-style raw write (`hilbridge set --no-check`): the item at `address`,
-        sent to the drive without the host's range check."""
+        sent to the drive without the host's range check; verify as write_item's."""
         it = ct.BY_ADDRESS[address] if hasattr(ct, "BY_ADDRESS") else next(
             i for i in ct.ITEMS if i.address == address)
         _, obj = self._object(it)
         self._write(node_id, it, obj, it.decode(data))
+        if verify:
+            check_read_back(node_id, it, it.decode(data), self.read_item(node_id, it))
 
     def _write(self, node_id: int, it: Item, obj: ItemObject, value: int) -> None:
         if not it.writable or it.name == "id":
@@ -328,13 +336,17 @@ class CanopenClient:
 
 
 def open_client(url: str | None = None, *, timeout_s: float = 0.1, can_interface=None,
-                can_channel=None, can_host=None, can_port=None) -> CanopenClient:
+                can_channel=None, can_host=None, can_port=None, retries: int = 1,
+                reopen_timeout_s: float = 0.0) -> CanopenClient:
     """A client on the CAN bus of `url` and/or the python-can interface options (see
-    host.canopen.bus.can_config)."""
+    host.canopen.bus.can_config); retries: SDO requests sent again after a timeout (the canopen
+    package's MAX_RETRIES; its SDO client repeats only its segment requests, reads and writes
+    alike). reopen_timeout_s is the serial face's: a CAN socket is not reopened here."""
+    del reopen_timeout_s
     transport = CanTransport(url, interface=can_interface, channel=can_channel, host=can_host,
                              port=can_port)
     try:
-        return CanopenClient(transport, reply_timeout_s=timeout_s)
+        return CanopenClient(transport, reply_timeout_s=timeout_s, retries=retries)
     except BaseException:
         transport.close()
         raise

@@ -58,6 +58,11 @@ class CanDevice(Device):
     scan_name = "node scan"
     open_client = staticmethod(open_client)
 
+    @staticmethod
+    def hardware_error_text(status: int) -> str:
+        """AxisState.hardware_error here is the CiA 301 error register (0x1001)."""
+        return f"error register 0x{status:02x} (CiA 301 0x1001)"
+
     def __init__(self, client: CanopenClient, robot=None, ids: Iterable[int] | None = None,
                  scan_timeout_s: float = 0.05):
         super().__init__(client, robot, ids=ids, scan_timeout_s=scan_timeout_s)

@@ -14,7 +14,7 @@ import time
 
 from host import control_table as ct
 from host.cli.command import Command, json_text
-from host.cli.options import add_link_options, finite, non_negative, positive, reply_timeout_s
+from host.cli.options import add_link_options, finite, link_kwargs, non_negative, positive
 from host.client import resolve_item
 from host.connect import connect
 from host.device import MODE_NAMES, AxisState, Device
@@ -66,7 +66,7 @@ def connect_args(args) -> Device:
             args.port if is_can_url(args.port) else None,  # not a serial $HILBRIDGE_PORT
             face="canopen",
             robot=args.robot or "default",
-            timeout_s=reply_timeout_s(args),
+            **link_kwargs(args),
             **can_options,
         )
     if can_given:
@@ -77,8 +77,8 @@ def connect_args(args) -> Device:
         args.port,
         face="dynamixel",
         robot=args.robot or "default",
-        timeout_s=reply_timeout_s(args),
         baudrate=args.baud,
+        **link_kwargs(args),
     )
 
 
@@ -145,7 +145,14 @@ def _wait(dev: Device, args, goals: dict[int, int], tol_counts: dict[int, float]
     return dev.wait_reached(goals, tol=tol_counts, timeout=args.timeout, on_poll=progress)
 
 
+def _add_verify_option(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--verify", action="store_true",
+                   help=f"read {what} back after writing: an error naming the item, the value "
+                        "written and the value read when they differ")
+
+
 def _add_wait_options(p: argparse.ArgumentParser) -> None:
+    _add_verify_option(p, "Goal Position")
     p.add_argument("--wait", action="store_true", help="wait until the goal is reached")
     p.add_argument(
         "--tol",
@@ -288,7 +295,7 @@ class Goal(Command):
             counts = _goal_counts(dev, args.id, value, unit)
             _ensure_torque(dev, [args.id])
             try:
-                axis.goal_position(counts)
+                axis.goal_position(counts, verify=args.verify)
             except (DataLimitError, DataRangeError) as exc:
                 raise _explain(dev, args.id, ct.GOAL_POSITION, counts, exc) from None
             result = {"id": args.id, "goal": counts}
@@ -351,7 +358,7 @@ class Goals(Command):
         with connect_args(args) as dev:
             goals = {i: _goal_counts(dev, i, v, args.unit) for i, v in goals_in.items()}
             _ensure_torque(dev, goals)
-            dev.sync_goals(goals)
+            dev.sync_goals(goals, verify=args.verify)
             rows = [{"id": i, "goal": c} for i, c in goals.items()]
             text = "SYNC_WRITE goal_position: " + ", ".join(
                 f"ID {i} = {c}" for i, c in goals.items())
@@ -393,6 +400,7 @@ class Set(Command):
         p.add_argument("--si", action="store_true", help="VALUE is in SI units")
         p.add_argument("--no-check", action="store_true",
                        help="send without the host-side checks")
+        _add_verify_option(p, "the item")
 
     def run(self, args) -> int:
         item = resolve_item(args.name)
@@ -404,7 +412,7 @@ class Set(Command):
         with connect_args(args) as dev:
             dev.axis(args.id)
             try:
-                dev.client.write(args.id, item.address, item.encode(value))
+                dev.client.write(args.id, item.address, item.encode(value), verify=args.verify)
             except (DataLimitError, DataRangeError) as exc:
                 raise _explain(dev, args.id, item, value, exc) from None
             _emit(

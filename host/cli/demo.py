@@ -26,7 +26,7 @@ import numpy as np
 from host.arm.motion import SAMPLE_FIELDS, PointReached, Reached, through_points
 from host.cli.axes import add_port_options
 from host.cli.command import Command
-from host.cli.options import reply_timeout_s
+from host.cli.options import link_kwargs
 from host.connect import connect
 from host.errors import RobotDescriptionError
 from host.robot import load_robot
@@ -103,8 +103,8 @@ class Demo(Command):
                 port = stack.enter_context(embedded_emulator(robot))
                 print(f"embedded emulator ({robot.name}) on {port}", file=sys.stderr)
             dev = stack.enter_context(
-                connect(port, face="dynamixel", robot=robot, timeout_s=reply_timeout_s(args),
-                        baudrate=args.baud)
+                connect(port, face="dynamixel", robot=robot, baudrate=args.baud,
+                        **link_kwargs(args))
             )
             out_dir.mkdir(parents=True, exist_ok=True)
             tour = through_points(dev, chain, POINTS_M, segment_s=SEGMENT_S, rate_hz=STREAM_HZ,

@@ -62,7 +62,7 @@ from host.arm.motion import (
 from host.arm.points import read_points
 from host.arm.trajectory import PROFILES, joint_move
 from host.cli.command import Command, json_text
-from host.cli.options import add_link_options, finite, non_negative, positive, reply_timeout_s
+from host.cli.options import add_link_options, finite, link_kwargs, non_negative, positive
 from host.errors import HilbridgeError, PortNotFound, RobotDescriptionError, UsageError
 
 DEFAULT_ROBOT = "seed3dof"
@@ -95,8 +95,8 @@ def _connect(args, desc):
 
     if not args.port:
         raise PortNotFound("no port: give --port or set HILBRIDGE_PORT")
-    dev = connect(args.port, face="dynamixel", robot=desc, timeout_s=reply_timeout_s(args),
-                  baudrate=args.baud)
+    dev = connect(args.port, face="dynamixel", robot=desc, baudrate=args.baud,
+                  **link_kwargs(args))
     missing = [j.id for j in desc.joints if j.id not in dev.axes]
     if missing:
         dev.close()

@@ -68,15 +68,32 @@ def reply_timeout_s(args: argparse.Namespace) -> float:
         raise UsageError(f"${REPLY_TIMEOUT_ENV} {exc}") from None
 
 
+def link_kwargs(args: argparse.Namespace) -> dict:
+    """host.connect's keywords for the options of add_link_options: the reply timeout, the
+    retries and the reopen budget."""
+    return {"timeout_s": reply_timeout_s(args), "retries": args.retries,
+            "reopen_timeout_s": args.reopen_timeout}
+
+
 def add_link_options(p: argparse.ArgumentParser, port_group=None, port_help: str | None = None
                      ) -> None:
     """--port (default $HILBRIDGE_PORT; in port_group when given, e.g. one exclusive of another
-    device option), --reply-timeout and --baud."""
+    device option), --reply-timeout, --retries, --reopen-timeout and --baud."""
+    from host.dynamixel.client import DEFAULT_REOPEN_TIMEOUT_S, DEFAULT_RETRIES
+
     (port_group or p).add_argument("--port", default=os.environ.get("HILBRIDGE_PORT"),
                    help=port_help or "serial port or pyserial URL (default: $HILBRIDGE_PORT)")
     p.add_argument("--reply-timeout", type=_reply_timeout, metavar="S",
                    help="how long to wait for each answer packet, seconds (default "
                         f"${REPLY_TIMEOUT_ENV} or {DEFAULT_REPLY_TIMEOUT_S}: a slow USB adapter "
                         "or a loaded machine may need more; reply_timeout_s)")
+    p.add_argument("--retries", type=non_negative(int), default=DEFAULT_RETRIES, metavar="N",
+                   help="send a read (a PING, a WRITE of a value) again up to N times when its "
+                        f"answer is lost or corrupted (default {DEFAULT_RETRIES}; 0: never; "
+                        "REG_WRITE, ACTION, REBOOT, FACTORY_RESET and CLEAR never)")
+    p.add_argument("--reopen-timeout", type=non_negative(float), default=DEFAULT_REOPEN_TIMEOUT_S,
+                   metavar="S",
+                   help="after an I/O error (the adapter unplugged) open the port again for up "
+                        f"to S seconds (default {DEFAULT_REOPEN_TIMEOUT_S:g}; 0: give up at once)")
     p.add_argument("--baud", type=positive(int), default=DEFAULT_BAUD,
                    help=f"baud rate (default {DEFAULT_BAUD})")

@@ -38,7 +38,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from host.cli.command import Command, json_text
-from host.cli.options import add_link_options, reply_timeout_s
+from host.cli.options import add_link_options, link_kwargs
 from host.cli.study_options import (
     DEFAULT_SAMPLES_ROBUST,
     EXECUTOR_OPTIONS,
@@ -161,8 +161,8 @@ def _device(args, src, stack):
                 face="dynamixel",
                 robot=None,
                 ids=[src.dxl_id],
-                timeout_s=reply_timeout_s(args),
                 baudrate=args.baud,
+                **link_kwargs(args),
             )
         )
         return device, None, f"{args.port} (realtime)"

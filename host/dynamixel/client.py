@@ -8,6 +8,12 @@ client.sync_read_item([1, 2], "present_position")   # {1: 2040, 2: -509}
 with client.batch():                                # both packets in one write
     client.sync_write_item("goal_position", {1: 2048, 2: -512})
     client.sync_read_item([1, 2], "present_position")
+client.write_item(1, "profile_velocity", 300, verify=True)   # VerifyError if it reads otherwise
+
+A request whose answer is lost, cut short or corrupted is sent again (`retries` more times, the
+parser resynchronised and stale bytes flushed first) when a second execution leaves the device as
+one does (RETRY_SAFE); after an I/O error (the port vanished: a USB adapter unplugged) the client
+reopens the same path for up to `reopen_timeout_s` and carries on (docs/faults.md).
 """
 
 from __future__ import annotations
@@ -15,15 +21,40 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Mapping
 
-from host.client import PingInfo, resolve_item
+from host import control_table
+from host.client import PingInfo, check_read_back, resolve_item
 from host.dynamixel import protocol as p
-from host.errors import CorruptResponse, NoResponse, device_error
+from host.errors import (
+    CorruptResponse,
+    CRCError,
+    NoResponse,
+    PortError,
+    TransportError,
+    VerifyError,
+    device_error,
+)
 from host.items import Item
 from host.transport import Transport
+from host.tuning.lockstep import clock_of
 
 _STATUS_LEN = 11  # a status packet without parameters: header, ID, LEN, INST, ERR, CRC
 # SYNC_READ packets kept for reuse (a control loop asks the same IDs for the same items)
 _SYNC_READ_CACHE = 32
+
+DEFAULT_RETRIES = 3
+DEFAULT_REOPEN_TIMEOUT_S = 5.0
+REOPEN_PERIOD_S = 0.1  # between two attempts to open a vanished port again
+
+# Sent again when the answer is lost or corrupted, or the port failed under them: executed twice
+# they leave the device as once. PING and the reads change nothing; a WRITE (SYNC_WRITE,
+# BULK_WRITE) of a value leaves the item holding it either way (a Goal Position written twice
+# plans the same move to the same goal). REG_WRITE, ACTION, REBOOT, FACTORY_RESET and CLEAR act
+# again when repeated (a second ACTION starts the registered move again, a second REBOOT cuts the
+# first's start short): never repeated, the error raised. A CRC Error status is the exception:
+# the device did not execute the packet, so any instruction is sent again.
+RETRY_SAFE = frozenset({p.PING, p.READ, p.WRITE, p.SYNC_READ, p.BULK_READ, p.SYNC_WRITE,
+                        p.BULK_WRITE})
+_RETRY_ON = (NoResponse, CorruptResponse, CRCError, PortError)
 
 
 def _u16(value: int) -> bytes:
@@ -34,11 +65,23 @@ class DynamixelClient:
     """Protocol 2.0 master. Unicast instructions wait for the status packet and raise NoResponse,
     CorruptResponse or a DeviceError subclass; broadcast and SYNC/BULK_WRITE get no answer.
 
-    reply_timeout_s bounds the wait for each expected status packet."""
+    reply_timeout_s bounds the wait for each expected status packet; retries: how often a
+    request of RETRY_SAFE is sent again after a lost, short or corrupted answer (0: never);
+    reopen_timeout_s: how long a vanished port is tried again (0: not at all)."""
 
-    def __init__(self, transport: Transport, reply_timeout_s: float = 0.1):
+    def __init__(self, transport: Transport, reply_timeout_s: float = 0.1,
+                 retries: int = DEFAULT_RETRIES,
+                 reopen_timeout_s: float = DEFAULT_REOPEN_TIMEOUT_S):
+        if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+            raise ValueError(f"retries must be an integer >= 0, got {retries!r}")
+        if not reopen_timeout_s >= 0:
+            raise ValueError(f"reopen_timeout_s must be >= 0 s, got {reopen_timeout_s!r}")
         self.transport = transport
         self.reply_timeout_s = reply_timeout_s
+        self.retries = retries
+        self.reopen_timeout_s = reopen_timeout_s
+        self.resent = 0  # requests sent again (retries taken), since the client was made
+        self.reopened = 0  # times the port was opened again after an I/O error
         transport.set_timeout(reply_timeout_s)
         self.parser = p.StatusParser()
         self.alerts: dict[int, bool] = {}  # per ID: alert bit of its last status
@@ -131,7 +174,8 @@ class DynamixelClient:
         parser, name = self.parser, self._name(instruction)
         if parser.dropped > lost_before or len(parser):
             return CorruptResponse(
-                f"ID {dxl_id}: {name} answer was corrupted ({parser.crc_errors} CRC errors so far)"
+                f"ID {dxl_id}: {name} answer was corrupted ({parser.crc_errors} CRC errors so far)",
+                dxl_id,
             )
         return NoResponse(dxl_id, name, self.reply_timeout_s)
 
@@ -139,8 +183,86 @@ class DynamixelClient:
     def _name(instruction: int) -> str:
         return p.INSTRUCTION_NAMES.get(instruction, hex(instruction))
 
+    # -- retries and reopening ------------------------------------------------------------------
+
+    def _again(self, exc: Exception, instruction: int, attempt):
+        """attempt() again after its first try failed with exc (one of _RETRY_ON), while that is
+        safe (RETRY_SAFE, or a CRC Error status) and retries are left; a PortError reopens the
+        port first. Raised when they run out: the first answer that arrived broken (a device
+        that answers, if badly, is not a silent one), else the last error, saying how often the
+        request was sent."""
+        tries, broken = 1, None
+        while True:
+            if broken is None and not isinstance(exc, (NoResponse, PortError)):
+                broken = exc
+            safe = instruction in RETRY_SAFE or isinstance(exc, CRCError)
+            if isinstance(exc, PortError):
+                self._reopen(exc)
+                if not safe:
+                    raise PortError(f"{exc}; the port was opened again, but "
+                                    f"{self._name(instruction)} is not repeated (it acts again "
+                                    "when executed twice)") from exc
+            if not safe or tries > self.retries:
+                raise self._gave_up(broken or exc, tries) from (None if tries == 1 else exc)
+            self._resync()
+            tries += 1
+            self.resent += 1
+            try:
+                return attempt()
+            except _RETRY_ON as e:
+                exc = e
+
+    def _gave_up(self, exc: Exception, tries: int) -> Exception:
+        if tries == 1:
+            return exc
+        if isinstance(exc, NoResponse):
+            return NoResponse(exc.id, exc.instruction, exc.timeout_s, tries)
+        if isinstance(exc, CorruptResponse):
+            return CorruptResponse(f"{exc}, {tries} tries", exc.id)
+        return exc
+
+    def _resync(self) -> None:
+        """Drop what the line and the parser hold (a late or broken answer) before a retry."""
+        self.transport.reset_input()
+        self.parser.clear()
+        self._dirty = False
+
+    def _reopen(self, exc: PortError) -> None:
+        """Open the vanished port again, every REOPEN_PERIOD_S for reopen_timeout_s of the
+        transport's clock; exc is raised when that is not asked for or not possible, a
+        PortError naming the budget when the port did not come back within it."""
+        transport = self.transport
+        if not self.reopen_timeout_s or not transport.reopenable:
+            raise exc
+        clock = clock_of(transport)
+        deadline = clock.now() + self.reopen_timeout_s
+        attempts = 0
+        while True:
+            attempts += 1
+            try:
+                transport.reopen()
+                break
+            except TransportError as again:
+                if clock.now() >= deadline:
+                    raise PortError(f"{exc}; not back within {self.reopen_timeout_s:g} s "
+                                    f"({attempts} attempts to open it again: {again})") from exc
+                clock.sleep(REOPEN_PERIOD_S)
+        transport.set_timeout(self.reply_timeout_s)
+        self.reopened += 1
+        self._held = None if self._held is None else bytearray()
+        self._resync()
+
     def _transact(
         self, dxl_id: int, instruction: int, params: bytes = b"", answer_len: int = 0
+    ) -> p.Status | None:
+        try:
+            return self._exchange(dxl_id, instruction, params, answer_len)
+        except _RETRY_ON as exc:
+            return self._again(exc, instruction,
+                               lambda: self._exchange(dxl_id, instruction, params, answer_len))
+
+    def _exchange(
+        self, dxl_id: int, instruction: int, params: bytes, answer_len: int
     ) -> p.Status | None:
         self._send(dxl_id, instruction, params)
         if dxl_id == p.BROADCAST_ID:
@@ -158,7 +280,8 @@ class DynamixelClient:
     @staticmethod
     def _ping_info(status: p.Status) -> PingInfo:
         if len(status.params) < 3:
-            raise CorruptResponse(f"ID {status.id}: PING status has {len(status.params)} params")
+            raise CorruptResponse(f"ID {status.id}: PING status has {len(status.params)} params",
+                                  status.id)
         prm = status.params
         return PingInfo(status.id, prm[0] | (prm[1] << 8), prm[2])
 
@@ -193,12 +316,22 @@ class DynamixelClient:
     def _check_length(status: p.Status, length: int, name: str) -> bytes:
         if len(status.params) != length:
             raise CorruptResponse(
-                f"ID {status.id}: {name} returned {len(status.params)} bytes, expected {length}"
+                f"ID {status.id}: {name} returned {len(status.params)} bytes, expected {length}",
+                status.id,
             )
         return status.params
 
-    def write(self, dxl_id: int, address: int, data: bytes) -> None:
+    def write(self, dxl_id: int, address: int, data: bytes, verify: bool = False) -> None:
+        """WRITE data at address; verify: read the bytes back, VerifyError if they differ."""
         self._transact(dxl_id, p.WRITE, _u16(address) + bytes(data))
+        if not verify:
+            return
+        item = control_table.BY_ADDRESS.get(address)
+        if item is not None and item.size == len(data):
+            self._verify(item, {dxl_id: item.decode(data)})
+        elif (got := self.read(dxl_id, address, len(data))) != bytes(data):
+            raise VerifyError(dxl_id, f"{len(data)} bytes", address,
+                              int.from_bytes(data, "little"), int.from_bytes(got, "little"))
 
     def reg_write(self, dxl_id: int, address: int, data: bytes) -> None:
         """Register a write, executed on ACTION."""
@@ -232,9 +365,20 @@ class DynamixelClient:
         self, ids: tuple[int, ...], address: int, length: int, signed: bool | None
     ) -> dict:
         """The SYNC_READ of ids: {id: its `length` bytes}, or the int they hold (little endian)
-        unless signed is None. Every answer is asked for in one read."""
-        self._sync_read_send(ids, address, length)
-        return self._sync_read_collect(ids, length, signed)
+        unless signed is None. Every answer is asked for in one read; a retry asks only the IDs
+        whose answers did not arrive."""
+        out: dict = {}
+        try:
+            self._sync_read_send(ids, address, length)
+            return self._sync_read_collect(ids, length, signed, out)
+        except _RETRY_ON as exc:
+            def again() -> dict:
+                missing = tuple(i for i in ids if i not in out)
+                self._sync_read_send(missing, address, length)
+                self._sync_read_collect(missing, length, signed, out)
+                return {i: out[i] for i in ids}
+
+            return self._again(exc, p.SYNC_READ, again)
 
     def _sync_read_send(self, ids: tuple[int, ...], address: int, length: int) -> None:
         key = (address, length, ids)
@@ -250,8 +394,11 @@ class DynamixelClient:
         if self._held:
             self._flush()
 
-    def _sync_read_collect(self, ids: tuple[int, ...], length: int, signed: bool | None) -> dict:
-        parser, out, n = self.parser, {}, len(ids)
+    def _sync_read_collect(self, ids: tuple[int, ...], length: int, signed: bool | None,
+                           out: dict | None = None) -> dict:
+        """The answers of ids into out (a new dict by default), in their order."""
+        parser, n = self.parser, len(ids)
+        out = {} if out is None else out
         # the answers of all, asked for in one read (fewer bytes only after the reply timeout);
         # C takes them while they are fine; the loop below has the waits, the late and the errors
         lost_before = parser.dropped
@@ -279,23 +426,31 @@ class DynamixelClient:
             if len(value) != length:
                 raise ValueError(f"SYNC_WRITE data for ID {dxl_id} is not {length} bytes")
             params += bytes([dxl_id]) + value
-        self._send(p.BROADCAST_ID, p.SYNC_WRITE, params)
+        self._transact(p.BROADCAST_ID, p.SYNC_WRITE, bytes(params))
 
     def bulk_read(self, requests: Iterable[tuple[int, int, int]]) -> dict[int, bytes]:
         """BULK_READ of (id, address, length) blocks; one block per ID."""
         requests = list(requests)
         params = b"".join(bytes([i]) + _u16(a) + _u16(n) for i, a, n in requests)
-        self._send(p.BROADCAST_ID, p.BULK_READ, params)
         lens = [_STATUS_LEN + n for _, _, n in requests]
-        return {
-            i: self._check_length(self._receive(i, p.BULK_READ, sum(lens[k:])), n, "BULK_READ")
-            for k, (i, _, n) in enumerate(requests)
-        }
+
+        def attempt() -> dict[int, bytes]:
+            self._send(p.BROADCAST_ID, p.BULK_READ, params)
+            return {
+                i: self._check_length(self._receive(i, p.BULK_READ, sum(lens[k:])), n,
+                                      "BULK_READ")
+                for k, (i, _, n) in enumerate(requests)
+            }
+
+        try:
+            return attempt()
+        except _RETRY_ON as exc:
+            return self._again(exc, p.BULK_READ, attempt)
 
     def bulk_write(self, blocks: Iterable[tuple[int, int, bytes]]) -> None:
         """BULK_WRITE of (id, address, data) blocks."""
         params = b"".join(bytes([i]) + _u16(a) + _u16(len(d)) + bytes(d) for i, a, d in blocks)
-        self._send(p.BROADCAST_ID, p.BULK_WRITE, params)
+        self._transact(p.BROADCAST_ID, p.BULK_WRITE, params)
 
     # -- by control-table item ------------------------------------------------------------------
 
@@ -303,11 +458,22 @@ class DynamixelClient:
         it = resolve_item(item)
         return it.decode(self.read(dxl_id, it.address, it.size))
 
-    def write_item(self, dxl_id: int, item: str | Item, value: int) -> None:
+    def write_item(self, dxl_id: int, item: str | Item, value: int, verify: bool = False) -> None:
         """Write a raw value; outside the item's range it is refused before sending
-        (ValueOutOfRange)."""
+        (ValueOutOfRange). verify: read it back, VerifyError naming the item, the value written
+        and the value read when they differ (the device clamped or ignored it)."""
         it = resolve_item(item)
         self.write(dxl_id, it.address, it.encode(it.check(value)))
+        if verify:
+            self._verify(it, {dxl_id: value})
+
+    def _verify(self, it: Item, written: Mapping[int, int]) -> None:
+        """VerifyError for the first ID whose item does not read back as written."""
+        ids = list(written)
+        got = ({ids[0]: self.read_item(ids[0], it)} if len(ids) == 1
+               else self.sync_read_item(ids, it))
+        for i, value in written.items():
+            check_read_back(i, it, value, got[i])
 
     def read_item_si(self, dxl_id: int, item: str | Item) -> float:
         it = resolve_item(item)
@@ -322,7 +488,10 @@ class DynamixelClient:
         # decoded as it.decode does (each answer is it.size bytes)
         return self._sync_read(tuple(ids), it.address, it.size, it.signed)
 
-    def sync_write_item(self, item: str | Item, values: Mapping[int, int]) -> None:
+    def sync_write_item(self, item: str | Item, values: Mapping[int, int],
+                        verify: bool = False) -> None:
+        """One SYNC_WRITE of the item's raw values by ID; verify: read them back (one
+        SYNC_READ), VerifyError for the first that differs."""
         it = resolve_item(item)
         # ints inside the item's range, by ID 0..255, are checked and encoded in C; the rest here
         packet = p.sync_write_packet(it.address, it.size, it.signed, it.min, it.max, values)
@@ -330,7 +499,12 @@ class DynamixelClient:
             encoded = {i: it.encode(it.check(v)) for i, v in values.items()}
             self.sync_write(it.address, it.size, encoded)
         else:
-            self._write(packet)
+            try:
+                self._write(packet)
+            except PortError as exc:  # (no answer to lose: only the port can fail)
+                self._again(exc, p.SYNC_WRITE, lambda: self._write(packet))
+        if verify:
+            self._verify(it, values)
 
     def close(self) -> None:
         self.transport.close()

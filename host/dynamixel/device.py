@@ -16,7 +16,7 @@ from collections.abc import Iterable, Mapping
 from host import control_table as ct
 from host.client import resolve_item
 from host.device import AxisState, Device
-from host.dynamixel.client import DynamixelClient
+from host.dynamixel.client import DEFAULT_REOPEN_TIMEOUT_S, DEFAULT_RETRIES, DynamixelClient
 from host.errors import PortNotFound, UsageError
 from host.transport import DEFAULT_BAUDRATE, open_transport
 
@@ -59,16 +59,21 @@ class DynamixelDevice(Device):
 
     @classmethod
     def open_client(cls, port: str | None, *, timeout_s: float = 0.1, transport: str = "serial",
-                    baudrate: int = DEFAULT_BAUDRATE) -> DynamixelClient:
+                    baudrate: int = DEFAULT_BAUDRATE, retries: int = DEFAULT_RETRIES,
+                    reopen_timeout_s: float = DEFAULT_REOPEN_TIMEOUT_S) -> DynamixelClient:
         """A client on `port` (any pyserial port or URL) through the byte transport registered
-        as `transport` (host.transport.TRANSPORTS)."""
+        as `transport` (host.transport.TRANSPORTS); retries and reopen_timeout_s as
+        DynamixelClient's."""
         check_baudrate(baudrate)
         if not port:
             raise PortNotFound("no port given")
-        return DynamixelClient(
-            open_transport(port, transport, timeout_s=timeout_s, baudrate=baudrate),
-            reply_timeout_s=timeout_s,
-        )
+        link = open_transport(port, transport, timeout_s=timeout_s, baudrate=baudrate)
+        try:
+            return DynamixelClient(link, reply_timeout_s=timeout_s, retries=retries,
+                                   reopen_timeout_s=reopen_timeout_s)
+        except ValueError as exc:
+            link.close()
+            raise UsageError(str(exc)) from None
 
     def _send_goals(self, counts: Mapping[int, int]) -> None:
         self.client.sync_write_item(ct.GOAL_POSITION, counts)
