@@ -237,3 +237,26 @@ def test_emulate_unplug_closes_and_remakes_the_link_and_logs_it(emulator_factory
     assert emu.stop() == 0
     log = emu.proc.stderr.read().decode()
     assert "unplug: starts" in log and "unplug: ends, the pty back as" in log
+
+
+def test_the_demo_tour_over_a_lossy_link_completes_with_retries_and_names_the_axis_without():
+    # the short version of benchmarks/bench_retries.py: 0.1 % of the bytes lost, seeded
+    from host.arm.motion import through_points
+    from host.cli import demo
+    from host.cli.emulators import lockstep_robot
+    from host.robot import load_robot
+
+    robot = load_robot(demo.DEMO_ROBOT)
+
+    def tour(retries: int):
+        with lockstep_robot(robot, ["loss=0.001"], fault_seed=0, retries=retries) as dev:
+            result = through_points(dev, robot.description.arm, demo.POINTS_M,
+                                    segment_s=demo.SEGMENT_S, rate_hz=demo.STREAM_HZ,
+                                    tol_counts=demo.TOL_COUNTS, timeout_s=demo.STEP_TIMEOUT_S)
+            return result, dev.client.resent
+
+    with pytest.raises(errors.AxisFailed, match=r"^axis [123]: no status to SYNC_READ"):
+        tour(retries=0)
+    result, resent = tour(retries=3)
+    assert resent > 0 and len(result.points) == len(demo.POINTS_M)
+    assert max(p.error_m for p in result.points) < 0.005  # every point reached, within 5 mm

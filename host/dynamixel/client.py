@@ -78,6 +78,10 @@ class DynamixelClient:
             raise ValueError(f"reopen_timeout_s must be >= 0 s, got {reopen_timeout_s!r}")
         self.transport = transport
         self.reply_timeout_s = reply_timeout_s
+        # the reply timeout in the transport's time: a lockstep board's own, where the wall
+        # clock would make the number of timed-out reads depend on the host's speed
+        clock = clock_of(transport)
+        self._now = time.monotonic if clock.realtime else clock.now
         self.retries = retries
         self.reopen_timeout_s = reopen_timeout_s
         self.resent = 0  # requests sent again (retries taken), since the client was made
@@ -158,13 +162,13 @@ class DynamixelClient:
             if deadline is None:
                 if self._held:
                     self._flush()
-                deadline = time.monotonic() + self.reply_timeout_s
+                deadline = self._now() + self.reply_timeout_s
             n = expect - len(parser)  # not max(): its keyword parsing costs more than this
             needed = parser.needed()
             data = self.transport.read(n if n > needed else needed)
             if data:
                 parser.feed(data)
-            elif time.monotonic() >= deadline:
+            elif self._now() >= deadline:
                 raise self._timed_out(dxl_id, instruction, lost_before)
 
     def _timed_out(self, dxl_id: int, instruction: int, lost_before: int) -> Exception:
