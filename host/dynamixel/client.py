@@ -208,10 +208,10 @@ class DynamixelClient:
                                     "when executed twice)") from exc
             if not safe or tries > self.retries:
                 raise self._gave_up(broken or exc, tries) from (None if tries == 1 else exc)
-            self._resync()
             tries += 1
             self.resent += 1
             try:
+                self._resync()  # (on a port that has just vanished: a PortError, reopened next)
                 return attempt()
             except _RETRY_ON as e:
                 exc = e
