@@ -260,3 +260,14 @@ def test_the_demo_tour_over_a_lossy_link_completes_with_retries_and_names_the_ax
     result, resent = tour(retries=3)
     assert resent > 0 and len(result.points) == len(demo.POINTS_M)
     assert max(p.error_m for p in result.points) < 0.005  # every point reached, within 5 mm
+
+
+def test_a_command_whose_port_does_not_come_back_prints_one_line_and_exits_1(tmp_path, capsys):
+    from host.cli import main
+
+    with Board(axes=1) as board, Linked(board, tmp_path, "unplug@1+30") as linked:
+        status = main(["state", "--port", linked.link, "--watch", "50", "--reopen-timeout", "0.3"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 1
+    assert len(err) == 1 and err[0].startswith("hilbridge state: error: ")
+    assert "not back within 0.3 s" in err[0] and "Traceback" not in err[0]

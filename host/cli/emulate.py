@@ -343,7 +343,8 @@ class Emulate(Command):
                        help="the socketcand channel (bus name) clients open (default can0)")
         p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                        help="a fault on purpose, KIND[:ID][=VALUE][@START[+DURATION]] (repeat; "
-                            "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1")
+                            "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1, "
+                            "unplug@2+1 (with --link)")
         p.add_argument("--fault-seed", type=int, default=0, metavar="N",
                        help="the faults' random draws from this seed (default 0)")
         p.add_argument("--trace", metavar="FILE",
