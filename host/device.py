@@ -17,7 +17,7 @@ names. host.connect picks the face.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from host import control_table as ct
 from host import enums
@@ -147,6 +147,15 @@ class Axis:
 
     def wait_reached(self, tol: float = 20, timeout: float = 5.0, **kw) -> AxisState:
         return self.device.wait_reached(ids=[self.id], tol=tol, timeout=timeout, **kw)[self.id]
+
+
+@dataclass
+class _Checked:
+    """What a wait has read back of its axes: the hardware error values whose torque was read,
+    the axes whose held goal was."""
+
+    errors: dict[int, int] = field(default_factory=dict)
+    goals: set[int] = field(default_factory=set)
 
 
 def axis_failures(call: Callable, *args):
@@ -323,7 +332,7 @@ class Device:
             raise UsageError(f"timeout must be zero or more seconds, got {timeout!r}")
         clock = clock_of(self.client.transport)  # a lockstep board's time, or the wall's
         start = clock.now()
-        checked: set[int] = set()  # axes whose held goal was read back in this wait
+        checked = _Checked()
         while True:
             states = axis_failures(self.read_state, goals)
             elapsed = clock.now() - start
@@ -345,16 +354,20 @@ class Device:
                 )
             clock.sleep(poll_s)
 
-    def _check_axis(self, i: int, goal: int, state: AxisState, checked: set[int]) -> None:
+    def _check_axis(self, i: int, goal: int, state: AxisState, checked: _Checked) -> None:
         """AxisFailed when axis i, not at `goal`, cannot get there: a hardware error with its
         torque off, or a goal it does not take. A goal this device sent that the axis, at rest,
-        does not hold (its SYNC_WRITE lost) is sent again once, answered and read back."""
-        if state.hardware_error and not self.client.read_item(i, ct.TORQUE_ENABLE):
-            raise AxisFailed(i, f"{self.hardware_error_text(state.hardware_error)}, torque off: "
-                                f"stopped at {state.position}, goal {goal}")
-        if state.moving or i in checked or self.goals.get(i) != goal:
+        does not hold (its SYNC_WRITE lost) is sent again once, answered and read back. Each
+        costs a read once a wait (the torque again when the error bits change)."""
+        hw = state.hardware_error
+        if hw and checked.errors.get(i) != hw:
+            checked.errors[i] = hw  # (a bit in Shutdown switches torque off in the same tick)
+            if not self.client.read_item(i, ct.TORQUE_ENABLE):
+                raise AxisFailed(i, f"{self.hardware_error_text(hw)}, torque off: stopped at "
+                                    f"{state.position}, goal {goal}")
+        if state.moving or i in checked.goals or self.goals.get(i) != goal:
             return
-        checked.add(i)
+        checked.goals.add(i)
         held = self.read_goals([i])[i]
         if held != goal:
             try:
