@@ -271,3 +271,11 @@ def test_a_command_whose_port_does_not_come_back_prints_one_line_and_exits_1(tmp
     assert status == 1
     assert len(err) == 1 and err[0].startswith("hilbridge state: error: ")
     assert "not back within 0.3 s" in err[0] and "Traceback" not in err[0]
+
+
+def test_a_reboot_resent_after_a_crc_error_is_not_sent_a_third_time():
+    # the second REBOOT may have run with its status lost: the error is that, not the CRC
+    transport = ScriptedTransport([p.build_status(1, errors.CRCError.code)])
+    with pytest.raises(errors.NoResponse, match="ID 1 to REBOOT within 10 ms, 2 tries$"):
+        DynamixelClient(transport, reply_timeout_s=0.01).reboot(1)
+    assert len(transport.written) == 2

@@ -206,7 +206,9 @@ class DynamixelClient:
                     raise PortError(f"{exc}; the port was opened again, but "
                                     f"{self._name(instruction)} is not repeated (it acts again "
                                     "when executed twice)") from exc
-            if not safe or tries > self.retries:
+            if not safe:  # (a REBOOT sent again after a CRC Error status, now unanswered)
+                raise self._gave_up(exc, tries) from None
+            if tries > self.retries:
                 raise self._gave_up(broken or exc, tries) from (None if tries == 1 else exc)
             tries += 1
             self.resent += 1
