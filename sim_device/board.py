@@ -20,7 +20,15 @@ from motor_models.dc_motor import Drive
 from motor_models.presets import get_drive
 from sim_device import native
 from sim_device.enums import AXIS_HW_ERR_ENCODER
-from sim_device.faults import Fault, FaultEvent, FaultEventC, parse_fault
+from sim_device.faults import (
+    ENDS,
+    PTY_KINDS,
+    STARTS,
+    Fault,
+    FaultEvent,
+    FaultEventC,
+    parse_fault,
+)
 from sim_device.native import FW_MAX_AXES, AxisStateC, BoardConfig, PlantParams, ThermalC, lib
 
 FAULTS_MAX = 32  # csrc/faults.h SIM_FAULTS_MAX
@@ -143,6 +151,8 @@ class LockstepBoard:
     # -- faults (sim_device/faults.py), on either tier --
     def _init_faults(self, seed: int) -> None:
         self.faults: list[Fault] = []
+        self._unplugs: list[Fault] = []  # the link's faults: link_up
+        self._unplug_events: list[FaultEvent] = []  # their log, not yet read
         if self._c("set_fault_seed")(self.ptr, seed) != 0:
             raise RuntimeError("the fault seed is set before the first fault")
         self.fault_seed = seed
@@ -157,6 +167,12 @@ class LockstepBoard:
         """Schedule a fault (a SPEC string or a Fault; sim_device/faults.py) from now on;
         ValueError naming what the board cannot take."""
         f = parse_fault(fault) if isinstance(fault, str) else fault
+        if f.kind in PTY_KINDS:  # the link's, not the firmware's: link_up says, the link obeys
+            self._unplugs.append(f)
+            self.faults.append(f)
+            self._unplug_events += [FaultEvent(f.start_s, f.kind, None, STARTS, 0.0, "link down"),
+                                    FaultEvent(f.end_s, f.kind, None, ENDS, 0.0, "link up")]
+            return f
         code = self._c("add_fault")(self.ptr, ctypes.byref(f.to_c(self.n_axes)))
         if code == -2:
             raise ValueError(f"fault {f.spec or f.kind}: {f.kind} needs independent axes (the "
@@ -173,7 +189,22 @@ class LockstepBoard:
         out, e = [], FaultEventC()
         while self._c("fault_event")(self.ptr, ctypes.byref(e)):
             out.append(FaultEvent.from_c(e))
+        if self._unplug_events:
+            now = self.time_s
+            out += [u for u in self._unplug_events if u.t_s <= now]
+            self._unplug_events = [u for u in self._unplug_events if u.t_s > now]
+            out.sort(key=lambda ev: ev.t_s)
         return out
+
+    @property
+    def link_up(self) -> bool:
+        """False while an `unplug` fault holds the link down (lockstep: the USB adapter gone).
+        The lockstep link (host.tuning.lockstep.LockstepTransport) then fails every read and
+        write with an I/O error, and opening it again fails until the fault ends."""
+        if not self._unplugs:
+            return True
+        t = self.time_s
+        return not any(f.start_s <= t < f.end_s for f in self._unplugs)
 
     def _set_thermal(self) -> None:
         for k, drive in enumerate(self.drives):

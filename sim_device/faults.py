@@ -21,7 +21,8 @@ in seconds of board time (default from 0, to the end). Kinds and their VALUE:
     ambient=C                 the motors' ambient temperature, deg C (the thermal model's)
     unplug@START+DURATION     the pty closed at START, a new one after DURATION (the USB adapter
                               unplugged and back: sim_device.realtime.PtyServer, `hilbridge
-                              emulate --link`); the board runs on
+                              emulate --link`); the board runs on. In lockstep: board.link_up
+                              False meanwhile (the lockstep link fails with an I/O error)
 
 Every random draw comes from one generator seeded with the board's fault seed: the same seed, specs
 and host traffic give the same faults. The C side is sim_device/csrc/faults.h.

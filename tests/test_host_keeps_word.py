@@ -156,6 +156,30 @@ def test_an_axis_that_no_longer_answers_fails_the_wait_naming_it():
 # -- the port vanishes and comes back ------------------------------------------------------------
 
 
+def test_a_lockstep_unplug_is_survived_and_logged_with_its_board_time():
+    with Board(axes=1, paced_uart=True, faults=["unplug@0.05+0.2"]) as board:
+        client = lockstep_client(board, retries=3)
+        client.write_item(1, "profile_velocity", 321)
+        while board.time_s < 0.5:  # reads across the unplug, each answered
+            assert client.read_item(1, "profile_velocity") == 321
+            client.transport.sleep(0.01)
+        assert client.reopened == 1
+        events = board.fault_events()
+        assert [(e.t_s, e.what) for e in events] == [(0.05, STARTS), (0.25, ENDS)]
+        assert str(events[0]) == "t=0.050000 s unplug: starts, link down"
+
+
+def test_a_lockstep_link_not_back_within_the_budget_fails_naming_it():
+    with Board(axes=1, paced_uart=True, faults=["unplug@0.05+10"]) as board:
+        transport = LockstepTransport(board, baudrate=DEFAULT_BAUD)
+        client = DynamixelClient(transport, reply_timeout_s=0.01, reopen_timeout_s=0.5)
+        transport.sleep(0.1)
+        with pytest.raises(errors.PortError, match=r"unplugged; not back within 0.5 s \(6 "
+                                                   r"attempts to open it again: port lockstep"):
+            client.ping(1)
+        assert 0.6 <= board.time_s < 0.7  # the budget in board time
+
+
 class Linked:
     """A PtyServer behind a symlink that the unplug removes and makes again, as emulate --link."""
 
@@ -194,14 +218,6 @@ def test_a_replug_during_a_wait_is_survived_and_the_move_completes(tmp_path):
         assert [e.what for e in events] == [STARTS, ENDS]
         assert 0.3 <= events[0].t_s < events[1].t_s and events[1].t_s >= 0.6
         assert "closed" in str(events[0]) and "back as /dev/pts/" in str(events[1])
-
-
-def test_a_port_not_back_within_the_budget_fails_naming_it(tmp_path):
-    with Board(axes=1) as board, Linked(board, tmp_path, "unplug@0.1+30") as linked:
-        with host.connect(linked.link, robot=None, reopen_timeout_s=0.3) as dev:
-            with pytest.raises(errors.PortError, match=r"not back within 0.3 s \(\d+ attempts"):
-                while True:
-                    dev.client.read_item(1, "present_position")
 
 
 # -- the command line ----------------------------------------------------------------------------

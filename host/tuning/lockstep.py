@@ -21,9 +21,11 @@ experiments) uses them instead of time.monotonic/time.sleep (see WallClock for a
 
 from __future__ import annotations
 
+import errno
 import math
 import time
 
+from host.errors import PortError, PortNotFound
 from host.transport import Transport
 
 DEFAULT_QUANTUM_S = 50e-6  # the emulator's physics step: the finest time a board steps by
@@ -81,6 +83,20 @@ class LockstepTransport(Transport):
         self._quanta = 0  # virtual time elapsed, in quanta (integer: no drift)
         self._rx = bytearray()
 
+    @property
+    def reopenable(self) -> bool:
+        """A board that can unplug its link (sim_device's link_up) can be opened again."""
+        return hasattr(self.board, "link_up")
+
+    def _check_link(self) -> None:
+        if not getattr(self.board, "link_up", True):
+            raise PortError(f"{self.channel}: [Errno {errno.EIO}] the link is unplugged")
+
+    def reopen(self) -> None:
+        """The link again once the board's unplug fault has ended (PortNotFound before)."""
+        if not getattr(self.board, "link_up", True):
+            raise PortNotFound(f"port {self.channel} does not exist (unplugged)")
+
     def now(self) -> float:
         """Virtual time since the transport was opened, s."""
         return self._quanta * self.quantum_s
@@ -95,10 +111,12 @@ class LockstepTransport(Transport):
         self._advance(round(seconds / self.quantum_s))
 
     def write(self, data: bytes) -> None:
+        self._check_link()
         self.board.write(bytes(data))
 
     def read(self, n: int) -> bytes:
         """Up to n bytes; fewer only after timeout_s of virtual time."""
+        self._check_link()
         deadline = self._quanta + math.ceil(self.timeout_s / self.quantum_s)
         while True:
             self._rx += self.board.read()
