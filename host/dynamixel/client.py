@@ -364,7 +364,8 @@ class DynamixelClient:
         self._sync_read_send(tuple(ids), address, length)
 
     def sync_read_answers(self, ids: Iterable[int], length: int) -> dict[int, bytes]:
-        """The answers to the last sync_read_request, in the order of ids."""
+        """The answers to the last sync_read_request, in the order of ids. Not sent again (the
+        request is the caller's, apart): a lost answer raises, the caller asks again."""
         return self._sync_read_collect(tuple(ids), length, None)
 
     def _sync_read(
