@@ -67,6 +67,19 @@ def test_a_sync_read_asks_again_only_the_ids_whose_answers_were_lost():
         p.BROADCAST_ID, p.SYNC_READ, bytes([132, 0, 4, 0, 2]))  # ID 2 only
 
 
+def test_a_retry_keeps_the_answers_behind_one_lost_again():
+    def answer(i):
+        return p.build_status(i, 0, (10 * i).to_bytes(4, "little"))
+
+    transport = ScriptedTransport([answer(1),  # 2's and 3's lost
+                                   answer(3),  # the retry of 2 and 3: 2's lost again, 3's kept
+                                   answer(2)])
+    client = DynamixelClient(transport, reply_timeout_s=0.01)
+    assert client.sync_read_item([1, 2, 3], "present_position") == {1: 10, 2: 20, 3: 30}
+    asked = [w[12:-2] for w in transport.written]  # the IDs each SYNC_READ asks
+    assert asked == [bytes([1, 2, 3]), bytes([2, 3]), bytes([2])]
+
+
 def test_a_write_is_sent_again_but_reboot_and_action_are_not():
     transport = ScriptedTransport([b"", p.build_status(1)])  # the first answer lost
     client = DynamixelClient(transport, reply_timeout_s=0.01)

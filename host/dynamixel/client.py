@@ -382,7 +382,7 @@ class DynamixelClient:
             def again() -> dict:
                 missing = tuple(i for i in ids if i not in out)
                 self._sync_read_send(missing, address, length)
-                self._sync_read_collect(missing, length, signed, out)
+                self._sync_read_gather(missing, length, signed, out)
                 return {i: out[i] for i in ids}
 
             return self._again(exc, p.SYNC_READ, again)
@@ -426,6 +426,33 @@ class DynamixelClient:
                 taken += 1
             k = taken
         return out
+
+    def _sync_read_gather(self, ids: tuple[int, ...], length: int, signed: bool | None,
+                          out: dict) -> None:
+        """A retry's collector: the answers of ids in whatever order they come into out (one
+        lost does not cost those behind it, which the in-order collector drops), within the
+        reply timeout; NoResponse or CorruptResponse naming the first still missing."""
+        parser, want = self.parser, list(ids)
+        lost_before, deadline = parser.dropped, None
+        while want:
+            front = parser.peek_id()
+            if front in want:
+                params = self._check_length(self._receive(front, p.SYNC_READ), length,
+                                            "SYNC_READ")
+                out[front] = params if signed is None else int.from_bytes(params, "little",
+                                                                          signed=signed)
+                want.remove(front)
+                continue
+            if front is not None:  # another ID's, or a late answer to an earlier request
+                parser.next()
+                continue
+            if deadline is None:
+                deadline = self._now() + self.reply_timeout_s
+            data = self.transport.read(parser.needed())
+            if data:
+                parser.feed(data)
+            elif self._now() >= deadline:
+                raise self._timed_out(want[0], p.SYNC_READ, lost_before)
 
     def sync_write(self, address: int, length: int, data: Mapping[int, bytes]) -> None:
         params = bytearray(_u16(address) + _u16(length))
