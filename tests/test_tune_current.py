@@ -107,8 +107,10 @@ def test_cli_model_only_json():
 
 def test_cli_on_a_realtime_port_verifies_like_the_lockstep_emulator(emulator_factory, capsys):
     """`--port` on `hilbridge emulate` (a pty, the wall clock): each sample carries the device's
-    tick (Realtime Tick), so the steps are timed by the board, and the current step and mode 5
-    step match their predictions as in lockstep (measured: 0.00 % and 0.44 %)."""
+    tick (Realtime Tick), so the samples are placed by the board, and the current step and mode
+    5 step match their predictions as in lockstep (measured: 0.00 % and 0.44 %). On a loaded
+    machine the host's polls miss ticks, and the rise read off the sparser record is known only
+    to the ticks missed (12-14 ms for 10 at load 5): the session's tolerance counts them."""
     emu = emulator_factory("--axes", "1", "--motor", "seed004")
     rc = main(["tune", "--motor", "seed004", "--loop", "current", "--port", emu.port, "--json"])
     out = json.loads(capsys.readouterr().out)

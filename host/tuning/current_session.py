@@ -20,6 +20,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from host import control_table as ct
 from host.errors import UsageError
 from host.tuning import current as cur
@@ -81,11 +83,21 @@ class CurrentOutcome:
     def measured(self) -> bool:
         return self.current_step.measured is not None
 
+    def rise_tol_s(self) -> float:
+        """RISE_TOL_S + RISE_TOL_FRAC of the predicted rise, plus the ticks a realtime record
+        missed around the rise: a rise read off samples 3 ticks apart is known to 3 ticks."""
+        s = self.current_step
+        p = s.metrics(s.predicted)
+        t = np.asarray(s.measured.t)
+        around = np.diff(t[t <= 2.0 * p.rise_s + RISE_TOL_S])
+        missed = max(0.0, float(around.max()) - cur.TICK_S) if len(around) else 0.0
+        return RISE_TOL_S + RISE_TOL_FRAC * p.rise_s + missed
+
     def current_within(self) -> bool:
         """The measured current step's rise and overshoot are the predicted ones (tolerances)."""
         s = self.current_step
         p, m = s.metrics(s.predicted), s.metrics(s.measured)
-        rise_ok = abs(m.rise_s - p.rise_s) <= RISE_TOL_S + RISE_TOL_FRAC * p.rise_s
+        rise_ok = abs(m.rise_s - p.rise_s) <= self.rise_tol_s()
         os_ok = abs(m.overshoot_pct - p.overshoot_pct) <= OVERSHOOT_TOL_PCT
         return bool(rise_ok and os_ok)
 
@@ -103,8 +115,8 @@ class CurrentOutcome:
             p, m = s.metrics(s.predicted), s.metrics(s.measured)
             out.append(f"current step: rise {_ms(m.rise_s)}, overshoot "
                        f"{_pct(m.overshoot_pct)}, predicted {_ms(p.rise_s)}, "
-                       f"{_pct(p.overshoot_pct)} (tolerance {RISE_TOL_S * 1e3:g} ms + "
-                       f"{RISE_TOL_FRAC:.0%}, {OVERSHOOT_TOL_PCT:g} %)")
+                       f"{_pct(p.overshoot_pct)} (tolerance {self.rise_tol_s() * 1e3:.3g} ms, "
+                       f"{OVERSHOOT_TOL_PCT:g} %)")
         if not self.goal_reached():
             s = self.cascade_step
             out.append(f"mode 5 step: ended at {s.measured.y[-1]:.0f} counts, goal "
