@@ -545,7 +545,8 @@ static int fast_entry(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, u
  * chain's devices each appended their part: ERR ID DATA CRC per axis, each CRC the running one of
  * the packet so far (so the last is the packet's), no byte stuffing (e-manual, protocol 2.0).  A
  * read refused (range, length) keeps its place: its error and zeros.  IDs not ours are left out,
- * and an ID listed again has its part at its first place only, as SYNC/BULK_READ answer it once. */
+ * and an ID listed again has its part at its first place only, as SYNC/BULK_READ answer it once;
+ * a part longer than its axis' whole table leaves the request unanswered. */
 static void send_fast_read(const dxl_device_t *dev, uint8_t inst, const uint8_t *p, uint16_t n)
 {
     uint16_t count = read_list_entries(inst, n);
@@ -555,6 +556,9 @@ static void send_fast_read(const dxl_device_t *dev, uint8_t inst, const uint8_t 
     uint32_t answered = 0;
     for (uint16_t i = 0; i < count; i++) {
         int k = fast_entry(dev, inst, p, i, &answered, &addr, &len);
+        if (k >= 0 && len > xs_table_end(dev->table[k].profile))
+            return; /* more than the whole table: a request no client makes (its zeros would
+                     * be up to 64 KB), ignored as one that does not parse */
         if (k >= 0) {
             total += len + 4u;
             first = first < 0 ? k : first;

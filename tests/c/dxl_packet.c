@@ -59,6 +59,8 @@ int dxlp_parse(const uint8_t *buf, uint16_t len, dxlp_status_t *out, int max)
         uint16_t end = (uint16_t)(7 + plen - 2);
         for (uint16_t i = 9; i < end; i++) {
             uint8_t b = p[i];
+            if (s->n == DXLP_MAX_PARAMS)
+                return -1; /* longer than any status the board sends */
             s->params[s->n++] = b;
             /* FF FF FD FD is FF FF FD with one stuffing byte */
             if (prev2 == 0xFF && prev1 == 0xFF && b == 0xFD && i + 1 < end && p[i + 1] == 0xFD)

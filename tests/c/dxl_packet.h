@@ -8,7 +8,8 @@
 
 #include <stdint.h>
 
-#define DXLP_MAX_PARAMS 512
+/* hal_test's TX buffer: a profile's whole table, a fast read of every axis */
+#define DXLP_MAX_PARAMS 4096
 
 typedef struct {
     uint8_t id;
