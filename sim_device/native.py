@@ -120,6 +120,7 @@ _SIGNATURES = {
     "sim_board_set_thermal": (c_int, [c_void_p, c_uint32, POINTER(ThermalC)]),
     "sim_board_resets": (c_uint32, [c_void_p]),
     "sim_board_tx_due_s": (c_double, [c_void_p]),
+    "sim_board_rx_due_s": (c_double, [c_void_p]),
     "sim_board_serve": (c_int, [c_void_p, c_int, POINTER(c_int32)]),
     "sim_board_serve_io": (c_int, [c_void_p, c_int, c_int, POINTER(c_int32)]),
     "sim_board_can_rx": (c_int, [c_void_p, c_uint32, c_char_p, c_uint32]),

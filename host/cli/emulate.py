@@ -92,7 +92,7 @@ def _robot_board(args):
             from sim_device.robot import robot_board
 
             board = robot_board(model, control_hz=args.control_hz,
-                                physics_dt_s=_physics_dt_s(args))
+                                physics_dt_s=_physics_dt_s(args), paced_uart=args.byte_timing)
     except ValueError as exc:  # either RobotDescriptionError, or what the board refuses
         raise RobotDescriptionError(f"--robot {args.robot}: {exc}") from None
     arm = f"arm {model.arm.name} coupled" if model.arm is not None else "no arm"
@@ -130,7 +130,7 @@ def _axes_board(args):
 
         def make():
             return Board(axes=axes, motor=preset.drive, control_hz=args.control_hz,
-                         physics_dt_s=_physics_dt_s(args))
+                         physics_dt_s=_physics_dt_s(args), paced_uart=args.byte_timing)
     try:
         return make(), preset.name
     except ValueError as exc:  # the axes, rate or step the board's config refuses
@@ -314,6 +314,10 @@ class Emulate(Command):
                             "(0: free)")
         p.add_argument("--can-channel", default="can0", metavar="NAME",
                        help="the socketcand channel (bus name) clients open (default can0)")
+        p.add_argument("--byte-timing", action="store_true",
+                       help="native tier: bytes take their wire time both ways at the Baud Rate "
+                            "item's speed (10 bits a byte, 8N1) and a status waits Return Delay "
+                            "Time (default: at once; the avr tier always times them)")
         p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                        help="a fault on purpose, KIND[:ID][=VALUE][@START[+DURATION]] (repeat; "
                             "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1")

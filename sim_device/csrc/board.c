@@ -574,6 +574,18 @@ double sim_board_tx_due_s(const sim_board_t *b)
     return b->hal.tx_len ? b->tx_ready_s[b->hal.tx_head] : INFINITY;
 }
 
+double sim_board_rx_due_s(const sim_board_t *b)
+{
+    /* the queue's bytes follow each other on the wire: walk it as uart_due will */
+    double free_s = b->rx_free_s, done = INFINITY;
+    for (uint32_t j = 0; j < b->rx_len; j++) {
+        double ready = b->rx_ready_s[(b->rx_head + j) % RX_CAP];
+        done = b->paced ? fmax(ready, free_s) + byte_s(b) : ready;
+        free_s = done;
+    }
+    return done;
+}
+
 uint32_t sim_board_tx_dropped(const sim_board_t *b)
 {
     return b->hal.tx_dropped;

@@ -149,6 +149,9 @@ int sim_board_set_thermal(sim_board_t *b, uint32_t axis, const plant_thermal_par
 uint32_t sim_board_resets(const sim_board_t *b);
 /* When the oldest byte the firmware sent becomes readable, s of board time (INFINITY: none). */
 double sim_board_tx_due_s(const sim_board_t *b);
+/* When the last byte received and not yet delivered reaches the firmware (paced: its last bit in),
+ * s of board time (INFINITY: none queued). */
+double sim_board_rx_due_s(const sim_board_t *b);
 
 /* Fault injection: one noise spike on axis' encoder -- both channels flip and flip back, i.e. two
  * double transitions delivered to fw_encoder_edge (each one an encoder error for the decoder). */

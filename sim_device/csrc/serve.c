@@ -94,6 +94,13 @@ static int can_flush(sim_board_t *b, can_io_t *can)
     }
 }
 
+/* The earlier of wake (a step) and due_step (INFINITY: none), if due_step is still ahead of
+ * now. */
+static uint64_t wake_before(uint64_t wake, uint64_t now, double due_step)
+{
+    return due_step < (double)wake && due_step > (double)now ? (uint64_t)due_step : wake;
+}
+
 int sim_board_serve(sim_board_t *b, int fd, const volatile int32_t *stop)
 {
     return sim_board_serve_io(b, fd, -1, stop);
@@ -144,14 +151,12 @@ int sim_board_serve_io(sim_board_t *b, int uart_fd, int can_fd, const volatile i
         if (err == 0) {
             err = can_flush(b, &can);
         }
-        uint64_t next_tick = (sim_board_steps(b) / steps_per_tick + 1) * steps_per_tick;
-        /* a paced or delayed answer becomes readable between ticks: wake for it */
-        double due_s = sim_board_tx_due_s(b);
-        if (due_s < (double)next_tick * h_s) {
-            double due_step = ceil(due_s / h_s);
-            if (due_step > (double)sim_board_steps(b))
-                next_tick = (uint64_t)due_step;
-        }
+        uint64_t now_steps = sim_board_steps(b);
+        uint64_t next_tick = (now_steps / steps_per_tick + 1) * steps_per_tick;
+        /* a paced or delayed answer becomes readable between ticks, a paced or delayed request
+         * reaches the firmware (delivered as the step after its boundary starts): wake for it */
+        next_tick = wake_before(next_tick, now_steps, ceil(sim_board_tx_due_s(b) / h_s));
+        next_tick = wake_before(next_tick, now_steps, ceil(sim_board_rx_due_s(b) / h_s) + 1.0);
         if (err == 0) {
             err = pty_alarm_before(&alarm, pty_pace_due_s(&pace, next_tick, h_s), pty_now_s(),
                                    SERVE_MAX_WAIT_S, alarm_revents != 0);

@@ -11,7 +11,8 @@
 /* Realtime: serve the board on fd (a pty master), paced to CLOCK_MONOTONIC: the virtual clock is
  * advanced to the wall clock whenever the loop wakes (input, or the next control tick; at a tick
  * boundary one step further, the step its tick runs with), received bytes are fed at that time
- * and transmitted bytes written at once.  Returns 0 when *stop becomes
+ * and transmitted bytes written as soon as they are readable (a paced board, board.h: the loop
+ * also wakes when a request's last byte is in and when the answer's last byte has left).  Returns 0 when *stop becomes
  * non-zero (checked at least every control tick and every 10 ms), or -errno on a fatal fd error.
  * EIO/HUP (no client on the slave side) is tolerated: the board keeps running. */
 int sim_board_serve(sim_board_t *b, int fd, const volatile int32_t *stop);
