@@ -32,6 +32,7 @@ HERE = Path(__file__).resolve().parent
 def _load(path: Path):
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # (a dataclass looks its module up while it is made)
     spec.loader.exec_module(module)
     return module
 

@@ -1,0 +1,42 @@
+"""The fault scenarios of benchmarks/bench_fault_scenarios.py, short: a few faults, one seed each,
+on the lockstep board with moving axes and random valid traffic (docs/faults.md). Each must be
+survived: every packet answered that no lost or flipped byte touched, the axes stopped with the
+fault's Hardware Error Status bit where it calls for it, the limits held, REBOOT recovering."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+PATH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_fault_scenarios.py"
+_spec = importlib.util.spec_from_file_location("bench_fault_scenarios", PATH)
+scenarios = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = scenarios  # (its dataclasses look their module up)
+_spec.loader.exec_module(scenarios)
+
+
+@pytest.mark.parametrize("name", ["loss", "noise-burst", "bridge", "brownout", "stall"])
+def test_the_board_survives_the_fault(name):
+    result = scenarios.run_scenario(scenarios.BY_NAME[name], seed=1)
+    assert result.survived, result.failures
+    if scenarios.BY_NAME[name].bit:
+        assert result.reaction_s is not None
+
+
+def test_a_missed_answer_is_a_failure():
+    """The judge is not blind: a fault that calls for no bit, whose run a host request goes
+    unanswered in, is not survived (the board's answers thrown away as a lost wire would)."""
+
+    class Deaf(scenarios._Run):
+        def check_answers(self, t):
+            self.board.read()  # nothing reaches the host, and no wire fault excuses it
+            return super().check_answers(t)
+
+    from sim_device.board import Board
+
+    with Board(axes=scenarios.AXES, fault_seed=1) as board:
+        result = Deaf(board, scenarios.BY_NAME["delay"], 1).run()
+    assert not result.survived and "expected [1, 2, 3" in result.failures[0]
