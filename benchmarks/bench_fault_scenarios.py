@@ -351,7 +351,7 @@ class _Run:
                 board.run_steps(1)
                 self.watch(board.time_s)
             else:
-                board.step(min(self.cycle_s, until_s - t))
+                board.run_steps(max(1, round(min(self.cycle_s, until_s - t) / board.step_s)))
             self.events += board.fault_events()
 
     def judge(self) -> None:
