@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from avr_support import requires_avr
 
 PATH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_fault_scenarios.py"
 _spec = importlib.util.spec_from_file_location("bench_fault_scenarios", PATH)
@@ -40,3 +41,14 @@ def test_a_missed_answer_is_a_failure():
     with Board(axes=scenarios.AXES, fault_seed=1) as board:
         result = Deaf(board, scenarios.BY_NAME["delay"], 1).run()
     assert not result.survived and "expected [1, 2, 3" in result.failures[0]
+
+
+@requires_avr()
+def test_reboot_of_turning_axes_on_the_mega_keeps_their_counts():
+    """The avr tier, the run that found a REBOOT tearing a turning axis' count (axis_init's clear
+    of the decoder under the encoder ISR: Present Position 65 378 after the REBOOT of a shaft at
+    -1233, which the move to its goal then drove ~30 000 counts past its limit): every axis
+    reaches its goal after the REBOOT, the limits hold."""
+    result = scenarios.run_scenario(scenarios.BY_NAME["current-noise"], seed=1,
+                                    make=scenarios.avr_board)
+    assert result.survived, result.failures

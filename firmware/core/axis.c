@@ -149,8 +149,13 @@ static void axis_restart(axis_t *ax, int16_t pwm)
 
 void axis_init(axis_t *ax)
 {
+    /* A REBOOT runs this from the loop while the AVR's encoder ISR writes the decoder: cleared
+     * and restarted in one piece, or an edge between the count's bytes tears it (a count 65 536
+     * off after the REBOOT of a turning shaft). */
+    QDEC_ATOMIC_BEGIN();
     memset(ax, 0, sizeof *ax);
     qdec_init_unknown(&ax->qdec);
+    QDEC_ATOMIC_END();
     vel_est_init(&ax->vel, 0, VEL_EST_BANDWIDTH_RAD_S, VEL_EST_ZETA);
     pid_init(&ax->pos_pid, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f);
     pid_init(&ax->vel_pid, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f);
