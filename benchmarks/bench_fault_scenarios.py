@@ -21,7 +21,7 @@ The reaction time is board time, from the fault's start in the log (overheating:
 crossing Temperature Limit) to the bridge off (the affected axes' PWM at 0 and staying there; a
 fault whose safe state is none: to the bit set), sampled every physics step.
 
-    python benchmarks/bench_fault_scenarios.py [--seeds 5] [--tier native|avr] [SCENARIO ...]
+    python benchmarks/bench_fault_scenarios.py [--seeds N] [--tier native|avr] [SCENARIO ...]
     python benchmarks/run.py fault_scenarios      # every scenario, SEEDS seeds, native
 """
 
@@ -51,7 +51,7 @@ FAULT_AT_S = 0.3
 AFTER_S = 0.1  # from the fault's end to the REBOOT
 RECOVER_S = 1.0
 REACHED_COUNTS = 20
-SEEDS = 5
+SEEDS = 20
 RESYNC_S = 0.012  # past the slave's 10 ms receive timeout (docs/robustness.md)
 ACTING = ("noise", "missed")  # faults whose log says when they first acted
 
@@ -207,10 +207,17 @@ class _Run:
     def _present(self, k: int, s) -> int:
         present = getattr(s, "present_position", None)
         if present is None:  # the avr tier: the firmware's count from its table over the wire
-            st = self.transact(dxl.build_packet(k + 1, dxl.READ,
+            present = self.read_position(k + 1)
+        return s.count if present is None else present
+
+    def read_position(self, dxl_id: int) -> int | None:
+        """Present Position over the wire (a late status of something else skipped)."""
+        for _ in range(3):
+            st = self.transact(dxl.build_packet(dxl_id, dxl.READ,
                                                 struct.pack("<HH", PRESENT_POSITION, 4)))
-            present = struct.unpack("<i", st.params[:4])[0] if st is not None else s.count
-        return present
+            if st is not None and st.id == dxl_id and len(st.params) == 4:
+                return struct.unpack("<i", st.params)[0]
+        return None
 
     def cycle(self, t: float) -> float:
         """The host's requests of this cycle (the statuses are checked at the next); the time
@@ -252,7 +259,7 @@ class _Run:
         any_touched = False
         for sent, ids, deaf in self.pending:
             answers, got = got[:len(ids)], got[len(ids):]
-            touched = deaf or self._wire_touched(sent, t)
+            touched = deaf or self._wire_touched(sent)
             any_touched |= touched
             if [a.id for a in answers] != ids and not touched:
                 self.fail(f"t={sent:.3f} s: statuses from {[a.id for a in answers]}, "
@@ -272,8 +279,10 @@ class _Run:
             self.fail(f"t={t:.3f} s: {len(got)} statuses nobody asked for")
         return any_touched
 
-    def _wire_touched(self, t0: float, t1: float) -> bool:
-        return any(e.kind in ("loss", "flip") and e.what == 2 and t0 <= e.t_s <= t1
+    def _wire_touched(self, t0: float) -> bool:
+        """A byte lost or flipped since t0, up to the read just made (the avr tier logs it at
+        the CPU's cycle, a little past the step the host reads at)."""
+        return any(e.kind in ("loss", "flip") and e.what == 2 and t0 <= e.t_s
                    for e in self.events)
 
     def _check_position(self, dxl_id: int, position: int, t: float) -> None:
@@ -382,6 +391,7 @@ class _Run:
         for dxl_id in IDS:
             self.board.write(dxl.build_packet(dxl_id, dxl.REBOOT))
             self.board.step(0.01)
+        self.board.step(0.05)
         self.board.read()
         self.parser = dxl.StatusParser()
         self.retake_zero()
@@ -399,9 +409,7 @@ class _Run:
         self.board.step(RECOVER_S)
         self.board.read()
         for k, goal in enumerate(goals):
-            st = self.transact(dxl.build_packet(k + 1, dxl.READ,
-                                                struct.pack("<HH", PRESENT_POSITION, 4)))
-            at = struct.unpack("<i", st.params[:4])[0] if st is not None else None
+            at = self.read_position(k + 1)
             if at is None or abs(at - goal) > REACHED_COUNTS:
                 self.fail(f"ID {k + 1} after REBOOT: at {at}, goal {goal}")
 
