@@ -149,11 +149,12 @@ static void axis_restart(axis_t *ax, int16_t pwm)
 
 void axis_init(axis_t *ax)
 {
-    /* A REBOOT runs this from the loop while the AVR's encoder ISR writes the decoder: cleared
-     * and restarted in one piece, or an edge between the count's bytes tears it (a count 65 536
-     * off after the REBOOT of a turning shaft). */
-    QDEC_ATOMIC_BEGIN();
     memset(ax, 0, sizeof *ax);
+    /* A REBOOT runs this from the loop while the AVR's encoder ISR writes the decoder: an edge
+     * between the count's bytes tears the clear (a count 65 536 off after the REBOOT of a
+     * turning shaft).  The decoder restarts in one piece after it: a few stores with interrupts
+     * off, not the whole clear (edges held off that long come two to a pin, undecodable). */
+    QDEC_ATOMIC_BEGIN();
     qdec_init_unknown(&ax->qdec);
     QDEC_ATOMIC_END();
     vel_est_init(&ax->vel, 0, VEL_EST_BANDWIDTH_RAD_S, VEL_EST_ZETA);
