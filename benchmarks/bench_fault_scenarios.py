@@ -97,6 +97,7 @@ SCENARIOS = (
     Scenario("noise-glitch", ("noise:1=10",), 0.5, ENCODER),
     Scenario("dead", ("dead:1=A",), 1.5, OVERLOAD, or_bit=CONTROL_LOST | ENCODER, stop=True),
     Scenario("missed", ("missed:1=20000",), 1.0, CONTROL_LOST | ENCODER, stop=True),
+    Scenario("unplug", ("unplug",), 0.3),
     Scenario("current-stuck", ("current-stuck:1",), 1.0),
     Scenario("current-noise", ("current-noise:1=0.5",), 1.0),
     Scenario("stall", ("stall:1",), 1.5, OVERLOAD, stop=True),
@@ -222,6 +223,10 @@ class _Run:
     def cycle(self, t: float) -> float:
         """The host's requests of this cycle (the statuses are checked at the next); the time
         to the next cycle."""
+        if not getattr(self.board, "link_up", True):  # unplugged: the port is gone, nothing
+            self.board.read()  # goes out or comes in, what was under way is lost with it
+            self.pending, self.resync = [], True
+            return self.cycle_s
         if self.resync:  # what came since is the damaged cycle's (answered after the slave's
             self.board.read()  # receive timeout): dropped, as the host's input buffer
             self.events += self.board.fault_events()
