@@ -149,7 +149,8 @@ def _robot_board(args):
             from sim_device.robot import robot_board
 
             board = robot_board(model, control_hz=args.control_hz,
-                                physics_dt_s=_physics_dt_s(args), **memory)
+                                physics_dt_s=_physics_dt_s(args), paced_uart=args.byte_timing,
+                                **memory)
     except ValueError as exc:  # either RobotDescriptionError, or what the board refuses
         raise RobotDescriptionError(f"--robot {args.robot}: {exc}") from None
     arm = f"arm {model.arm.name} coupled" if model.arm is not None else "no arm"
@@ -187,7 +188,8 @@ def _axes_board(args):
 
         def make():
             return Board(axes=axes, motor=preset.drive, control_hz=args.control_hz,
-                         physics_dt_s=_physics_dt_s(args), **memory)
+                         physics_dt_s=_physics_dt_s(args), paced_uart=args.byte_timing,
+                         **memory)
     memory = {"models": _models(args, axes), "eeprom": _saved_eeprom(args)}
     try:
         return make(), preset.name
@@ -418,6 +420,10 @@ class Emulate(Command):
         p.add_argument("--eeprom", metavar="FILE",
                        help="power on with the EEPROM saved in FILE (if it exists), save it "
                             "there on exit")
+        p.add_argument("--byte-timing", action="store_true",
+                       help="native tier: bytes take their wire time both ways at the Baud Rate "
+                            "item's speed (10 bits a byte, 8N1) and a status waits Return Delay "
+                            "Time (default: at once; the avr tier always times them)")
         p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                        help="a fault on purpose, KIND[:ID][=VALUE][@START[+DURATION]] (repeat; "
                             "docs/faults.md), e.g. loss=0.01, stall:2@1+0.5, supply=5@2+0.1, "
