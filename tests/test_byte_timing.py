@@ -61,6 +61,7 @@ def test_emulate_byte_timing_paces_the_pty(emulator_factory):
                         packet(1, 0x03, bytes([BAUD_RATE, 0, 0]))):
             port.write(request)
             time.sleep(0.2)
+        port.baudrate = 9600  # the board hears a client at its Baud Rate only (compat.md)
         port.reset_input_buffer()
         rounds = []
         for _ in range(3):

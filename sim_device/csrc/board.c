@@ -76,11 +76,32 @@ static double byte_s(const sim_board_t *b)
     return BITS_PER_BYTE / (double)(b->hal.baud ? b->hal.baud : 1u);
 }
 
-/* A Return Delay Time the firmware asked for since the last call: the status waits from now. */
+/* Whether the status the firmware queued as byte seq on (hal.tx_written count) is from an axis
+ * that presents an X-series profile (its ID, the fifth byte: FF FF FD 00 ID). */
+static int status_of_profile(const sim_board_t *b, uint32_t seq)
+{
+    uint32_t oldest = b->hal.tx_written - b->hal.tx_len, id_seq = seq + 4u;
+    if ((int32_t)(id_seq - oldest) < 0 || (int32_t)(b->hal.tx_written - id_seq) <= 0)
+        return 0;
+    uint8_t id = b->hal.tx[(b->hal.tx_head + (id_seq - oldest)) % SIM_HAL_TX_CAP];
+    for (uint8_t k = 0; k < b->n_axes; k++) {
+        if (b->fw.table[k].image[CT_ADDR_ID] == id)
+            return b->fw.table[k].profile != COMPAT_NATIVE;
+    }
+    return 0;
+}
+
+/* A Return Delay Time the firmware asked for since the last call: the status waits from now --
+ * with byte timing (paced), or from an axis presenting a profile, which keeps an X-series
+ * servo's Return Delay Time always (compat.md); else the native board answers at once. */
 static void take_reply_delay(sim_board_t *b)
 {
     if (b->hal.reply_delay_us == 0u)
         return;
+    if (!b->paced && !status_of_profile(b, b->hal.reply_delay_at)) {
+        b->hal.reply_delay_us = 0;
+        return;
+    }
     if (!b->tx_hold)
         b->tx_hold_from = b->hal.reply_delay_at;
     b->tx_hold = 1;
