@@ -95,9 +95,9 @@ RETURN_DELAY_TIME, OPERATING_MODE, GOAL_POSITION = 9, 11, 116
 
 @pytest.mark.parametrize("name", ["mega", "uno"])
 def test_packets_during_an_eeprom_save_lose_no_byte(name):
-    """A packet arriving while the firmware saves a slot (an EEPROM item's write: 69 bytes into the
-    Mega's queue, or programmed in place on the Uno) is received whole, whenever it comes in the
-    save's first 3.5 ms: the save never holds the receive ISR off for the two frames the USART
+    """A packet arriving while the firmware saves a slot (an EEPROM item's write: into the Mega's
+    mirror and queue, or programmed in place on the Uno) is received whole, whenever it comes in
+    the save's first 3.5 ms: the save never holds the receive ISR off for the two frames the USART
     buffers (the queue's append once took ~300 cycles with interrupts off: overruns 1.6-3 ms
     after the write)."""
     with board(name) as b:

@@ -676,47 +676,41 @@ typedef char hb_eeprom_fits_the_part[HAL_EEPROM_SIZE <= E2END + 1ul ? 1 : -1];
 /* ---- EEPROM ----------------------------------------------------------------------------------
  * A byte takes 3.4 ms to program (datasheet 8.4), and eeprom_update_byte waits for the one before:
  * a slot save (69 bytes, control_table.h) held the loop, and so the control tick, for up to a
- * quarter of a second.  Writes are queued instead and leave through the EEPROM-ready interrupt,
- * one per programming time, each only if it changes the cell; reads see the queued bytes.  The
- * queue holds runs of consecutive addresses (a slot save is one, a broadcast FACTORY_RESET of
- * every axis too: the slots are adjacent), so a read lays a few runs over the cells instead of
- * looking for each byte among hundreds (which held a REBOOT's slot load past the watchdog).  A
- * burst longer than the queue waits in the loop for room; an address already queued takes the new
- * value in its place.  The Mega only: on the Uno the queue's code (~1.3 KB) does not fit beside
- * the rest in 31.5 KB (32 KB less the bootloader), and a write waits out its programming time, as
- * eeprom_update_byte does. */
+ * quarter of a second.  On the Mega the EEPROM is mirrored in RAM instead (ee_image: what it
+ * reads once every queued write is programmed): reads come from the mirror, a write changes the
+ * mirror and queues the address of each byte it changed (once: a queued address takes the newest
+ * value when its turn comes), and the EEPROM-ready interrupt programs them one per programming
+ * time.  So a save of unchanged bytes queues nothing (a FACTORY_RESET repeated, a slot saved
+ * again), a read never waits, and interrupts are off only for a count's or a bit's update, never
+ * long enough to cost a received byte.  A burst of more changed bytes than the queue holds waits
+ * in the loop for room (three blank slots fit).  The Uno (2 KB of RAM, no room for a mirror, and
+ * its flash full) writes in place, as eeprom_update_byte does. */
 #if defined(__AVR_ATmega2560__)
 #define EE_QUEUE 240u /* every axis' slot (3 x 69 bytes), the next write's bytes beside */
-#define EE_RUNS 8u
-static uint8_t ee_data[EE_QUEUE];     /* the bytes, a ring from ee_head */
-static uint16_t ee_run_addr[EE_RUNS]; /* run r: its next address to program ... */
-static uint8_t ee_run_len[EE_RUNS];   /* ... and the bytes left, in ee_data in queue order */
-/* the ISR takes from the heads, the loop appends (and lengthens the last run) */
-static volatile uint8_t ee_head, ee_len, ee_run_head, ee_runs;
+static uint8_t ee_image[HAL_EEPROM_SIZE];
+static uint8_t ee_pending[HAL_EEPROM_SIZE / 8u]; /* bit a: address a is queued */
+static uint16_t ee_addr[EE_QUEUE];               /* a ring from ee_head */
+/* the ISR takes from ee_head, the loop appends at ee_tail (its own) */
+static volatile uint8_t ee_head, ee_len;
+static uint8_t ee_tail;
 
-static uint8_t ee_wrap(uint8_t i, uint8_t size)
+static uint8_t ee_wrap(uint8_t i)
 {
-    return (uint8_t)(i + 1u == size ? 0u : i + 1u); /* (no division: ~200 cycles on AVR) */
+    return (uint8_t)(i + 1u == EE_QUEUE ? 0u : i + 1u); /* (no division: ~200 cycles on AVR) */
 }
 
-/* Start the next queued write that changes its cell; with none left, stop the ready interrupt
- * (it fires for as long as the EEPROM is idle).  Called with the ready interrupt off (from the
- * loop when the queue was idle, or from the ready ISR), so only one caller is ever in here, with
- * interrupts on: the scan for a changed cell may pass many unchanged ones.  The loop's append,
- * the queue's other writer, cannot run in between. */
+/* Program the next queued address whose cell differs from the mirror; with none left, stop the
+ * ready interrupt (it fires for as long as the EEPROM is idle).  Called with the ready interrupt
+ * off (from the loop when the queue was idle, or from the ready ISR), so only one caller is ever
+ * in here, with interrupts on; the loop's append, the queue's other writer, cannot run meanwhile. */
 static void ee_next(void)
 {
     while (ee_len != 0u) {
-        uint8_t r = ee_run_head;
-        uint16_t a = ee_run_addr[r];
-        uint8_t d = ee_data[ee_head];
-        ee_head = ee_wrap(ee_head, EE_QUEUE);
+        uint16_t a = ee_addr[ee_head];
+        ee_head = ee_wrap(ee_head);
         ee_len--;
-        ee_run_addr[r] = (uint16_t)(a + 1u);
-        if (--ee_run_len[r] == 0u) {
-            ee_run_head = ee_wrap(r, EE_RUNS);
-            ee_runs--;
-        }
+        ee_pending[a >> 3] &= (uint8_t)~(1u << (a & 7u));
+        uint8_t d = ee_image[a];
         EEAR = a;
         EECR |= _BV(EERE);
         if (EEDR != d) {
@@ -733,9 +727,8 @@ static void ee_next(void)
     EECR &= (uint8_t)~_BV(EERIE);
 }
 
-/* The ready interrupt is off while the ISR scans (it fires while the EEPROM is idle), so it
- * cannot nest, and the UART's receive ISR nests instead of waiting (the USART holds two bytes:
- * 20 us at 1 Mbit/s); the loop runs only after this returns. */
+/* The ready interrupt is off while the ISR scans, so it cannot nest, and the UART's receive ISR
+ * nests instead of waiting (the USART holds two bytes: 20 us at 1 Mbit/s). */
 ISR(EE_READY_vect)
 {
     EECR &= (uint8_t)~_BV(EERIE);
@@ -743,115 +736,44 @@ ISR(EE_READY_vect)
     ee_next();
 }
 
-/* data[0..len) of the EEPROM from addr, as it reads once the queue is programmed: the cells, then
- * the queued runs in their order over them.  The queue is taken first (the ISR changes only its
- * head run): what the ISR programs after that is in the cells when they are read
- * (eeprom_read_byte waits out a write), and the loop, the only writer, leaves the bytes alone. */
-/* The queue as it is now (the ISR changes only its head run, and the loop is the only writer). */
-typedef struct {
-    uint8_t at, runs, r, head_len; /* first byte's place in ee_data, runs, first run, its length */
-    uint16_t head_addr;
-} ee_view_t;
-
-static ee_view_t ee_view(void)
+/* The mirror from the cells, at power-up (before anything is queued: ~1 ms). */
+static void ee_load(void)
 {
-    ee_view_t v;
-    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
-    {
-        v.at = ee_head;
-        v.runs = ee_runs;
-        v.r = ee_run_head;
-        v.head_addr = ee_run_addr[v.r];
-        v.head_len = ee_run_len[v.r];
-    }
-    return v;
+    for (uint16_t a = 0; a < HAL_EEPROM_SIZE; a++)
+        ee_image[a] = eeprom_read_byte((const uint8_t *)a);
 }
 
-/* Lay the queued bytes of [addr, addr + len) of view v over data (each address is queued once),
- * or, with data NULL, return the place in ee_data of addr's queued byte (len 1); EE_QUEUE: none. */
-__attribute__((noinline)) static uint8_t ee_overlay(ee_view_t v, uint16_t addr, uint8_t *data, uint16_t len)
-{
-    uint16_t end = (uint16_t)(addr + len);
-    for (uint8_t first = 1; v.runs > 0u; v.runs--, v.r = ee_wrap(v.r, EE_RUNS), first = 0) {
-        uint16_t ra = first ? v.head_addr : ee_run_addr[v.r];
-        uint8_t n = first ? v.head_len : ee_run_len[v.r];
-        uint16_t lo = ra > addr ? ra : addr, hi = (uint16_t)(ra + n) < end ? ra + n : end;
-        for (uint16_t a = lo; a < hi; a++) {
-            uint16_t i = (uint16_t)(v.at + (a - ra)); /* < 2 EE_QUEUE */
-            i = i < EE_QUEUE ? i : i - EE_QUEUE;
-            if (data == NULL)
-                return (uint8_t)i;
-            data[a - addr] = ee_data[i];
-        }
-        uint16_t next = (uint16_t)(v.at + n);
-        v.at = (uint8_t)(next < EE_QUEUE ? next : next - EE_QUEUE);
-    }
-    return EE_QUEUE;
-}
-
-/* data[0..len) of the EEPROM from addr, as it reads once the queue is programmed: the cells, then
- * the queued bytes over them.  The queue is viewed first: what the ISR programs after that is in
- * the cells when they are read (eeprom_read_byte waits out a write). */
 void hal_eeprom_read(uint16_t addr, uint8_t *data, uint16_t len)
 {
-    ee_view_t v = ee_view();
     for (uint16_t k = 0; k < len; k++) {
         uint32_t a = (uint32_t)addr + k;
-        data[k] = a < HAL_EEPROM_SIZE ? eeprom_read_byte((const uint8_t *)(uint16_t)a) : 0xFFu;
+        data[k] = a < HAL_EEPROM_SIZE ? ee_image[a] : 0xFFu;
     }
-    ee_overlay(v, addr, data, len);
 }
 
-/* Queue the bytes; interrupts are off only for the counts' increments, so a slot save never
- * delays the UART's receive ISR (the USART's two places: 320 cycles at 1 Mbit/s). */
 void hal_eeprom_write(uint16_t addr, const uint8_t *data, uint16_t len)
 {
-    static uint8_t tail, run_tail; /* the loop's: where the next byte and run go */
     for (uint16_t k = 0; k < len; k++) {
         uint32_t a = (uint32_t)addr + k;
-        if (a >= HAL_EEPROM_SIZE)
+        if (a >= HAL_EEPROM_SIZE || ee_image[a] == data[k])
             continue;
-        /* queued already (a slot saved again before it was programmed): the new value in its
-         * place, if the ISR has not taken it meanwhile -- the queue holds each address once */
-        uint8_t i = ee_overlay(ee_view(), (uint16_t)a, NULL, 1);
-        bool replaced = false;
+        uint8_t bit = (uint8_t)(1u << (a & 7u));
+        bool queued, idle = false;
         ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
         {
-            uint8_t head = ee_head;
-            uint8_t behind = (uint8_t)(i >= head ? (unsigned)(i - head) : i + EE_QUEUE - head);
-            if (i != EE_QUEUE && behind < ee_len) {
-                ee_data[i] = data[k];
-                replaced = true;
-            }
+            ee_image[a] = data[k]; /* the ISR programs what the mirror holds when a's turn comes */
+            queued = (ee_pending[a >> 3] & bit) != 0u;
         }
-        if (replaced)
+        if (queued)
             continue;
-        uint8_t last = run_tail == 0u ? EE_RUNS - 1u : run_tail - 1u;
-        bool extend;
-        for (;;) {
-            ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
-            {
-                /* the last run, if it ends at a and has room (the ISR may be shortening it) */
-                extend = ee_runs != 0u && ee_run_len[last] != 0xFFu &&
-                         ee_run_addr[last] + ee_run_len[last] == a;
-            }
-            if (ee_len != EE_QUEUE && (extend || ee_runs != EE_RUNS))
-                break;
+        while (ee_len == EE_QUEUE) {
             wdt_reset(); /* the queue drains one byte per 3.4 ms programming time */
         }
-        ee_data[tail] = data[k]; /* beyond ee_len: the ISR does not look here yet */
-        tail = ee_wrap(tail, EE_QUEUE);
-        bool idle;
+        ee_addr[ee_tail] = (uint16_t)a; /* beyond ee_len: the ISR does not look here yet */
+        ee_tail = ee_wrap(ee_tail);
         ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
         {
-            if (extend && ee_runs != 0u) {
-                ee_run_len[last]++;
-            } else {
-                ee_run_addr[run_tail] = (uint16_t)a;
-                ee_run_len[run_tail] = 1u;
-                run_tail = ee_wrap(run_tail, EE_RUNS);
-                ee_runs++;
-            }
+            ee_pending[a >> 3] |= bit;
             ee_len++;
             idle = (EECR & _BV(EERIE)) == 0u;
         }
@@ -928,6 +850,9 @@ void hal_avr_init(void)
     ADCSRA = _BV(ADEN) | _BV(ADIE) | ADC_PRESCALER;
     adc_step = 0; /* a first round at once: the supply's reading for fw_init */
     adc_start(VIN_CHANNEL);
+#if defined(__AVR_ATmega2560__)
+    ee_load();
+#endif
 }
 
 /* ---- the watchdog, the reset cause, an axis back in service -------------------------------- */
