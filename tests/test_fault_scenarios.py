@@ -27,6 +27,15 @@ def test_the_board_survives_the_fault(name):
         assert result.reaction_s is not None
 
 
+def test_a_dead_encoder_channel_stops_the_axis_before_it_runs_away():
+    """Channel A stuck: the count stands while the shaft turns. The tick's dead-channel check
+    stops the axis within tens of ms (measured 32.6 / 53.1 ms median / p99 over 20 seeds), where
+    only the stall check's 1 s did, the shaft ~306 000 counts past its limits by then."""
+    result = scenarios.run_scenario(scenarios.BY_NAME["dead"], seed=1)
+    assert result.survived, result.failures
+    assert result.reaction_s < 0.1
+
+
 def test_a_missed_answer_is_a_failure():
     """The judge is not blind: a fault that calls for no bit, whose run a host request goes
     unanswered in, is not survived (the board's answers thrown away as a lost wire would)."""

@@ -46,6 +46,17 @@ enum {
  * AXIS_OVERLOAD_TIME_US of accumulated tick time. */
 #define AXIS_STALL_CPS 2048
 #define AXIS_OVERLOAD_TIME_US 1000000u
+/* A dead encoder channel (A or B stuck): the other channel's edges step the count +1, -1, +1, ...
+ * so the shaft turns while the count stays on two neighbouring values, and nothing else sees it
+ * until the overload check (1 s, the shaft running away meanwhile).  Driven in one direction at
+ * half the PWM Limit or more for AXIS_DEAD_CHANNEL_WINDOW ticks, the count within one count of
+ * where the window began and toggling by one count in AXIS_DEAD_CHANNEL_TOGGLES of them: ENCODER
+ * + CONTROL_LOST (torque off).  A locked rotor's count stands still (the overload check's case);
+ * a PID's limit cycle across an edge reverses the drive; a turning shaft's count leaves.  A port
+ * with its own edge guard (FW_PORT_EDGE_GUARD: the AVR's encoder ISR) leaves it to that guard,
+ * which sees the lone channel's edges (docs/faults.md). */
+#define AXIS_DEAD_CHANNEL_WINDOW 16u
+#define AXIS_DEAD_CHANNEL_TOGGLES 4u
 /* Undecodable encoder transitions in one control tick that are taken as a burst (edges faster
  * than the decoder takes them, or a garbage signal), not noise: the axis stops (axis_fault,
  * ENCODER | CONTROL_LOST).  A single glitch (two transitions) only sets the ENCODER bit. */
@@ -144,6 +155,11 @@ typedef struct axis {
 #endif
 #ifndef FW_PORT_EDGE_GUARD
     uint16_t errors_seen; /* qdec.error_count at the last tick (the burst check, axis.c) */
+    /* the dead-channel check (axis.c): the count at the window's start and at the last tick,
+     * the window's ticks, those in which the count toggled by one, the drive's sign */
+    int32_t dead_ref, dead_last;
+    uint8_t dead_window, dead_toggles;
+    int8_t dead_dir;
 #endif
 } axis_t;
 

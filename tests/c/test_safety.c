@@ -114,6 +114,64 @@ TEST(safety_an_encoder_glitch_is_a_warning_a_burst_stops_the_axis)
     CHECK(fw.axis[0].torque_on);
 }
 
+/* n edges of channel A with B stuck (a dead B): the count steps +1, -1, +1, ... */
+static void dead_b_edges(int n)
+{
+    static uint8_t a;
+    for (int k = 0; k < n; k++) {
+        a ^= 0x2u;
+        fw_encoder_edge(&fw, 0, a);
+    }
+}
+
+TEST(safety_a_dead_channel_stops_a_driven_axis_within_its_window)
+{
+    boot_on();
+    axis_set_goal_position(&fw.axis[0], 20000); /* the drive goes to the PWM Limit ... */
+    int ticks = 0;
+    while (fw.axis[0].torque_on && ticks < 200) {
+        dead_b_edges(ticks + 1); /* ... the shaft turns faster, the count stands */
+        coc_tick_ms(&fw, 1);
+        ticks++;
+    }
+    CHECK(!fw.axis[0].torque_on);
+    CHECK_EQ_INT(fw.axis[0].hw_error, AXIS_HW_ERR_ENCODER | AXIS_HW_ERR_CONTROL_LOST);
+    CHECK(ticks <= 40); /* the drive saturates, then at most a window of 16 ticks */
+    CHECK_EQ_INT(hal_test_pwm[0], 0);
+}
+
+TEST(safety_a_locked_rotor_or_a_limit_cycle_is_not_a_dead_channel)
+{
+    boot_on();
+    /* a locked rotor at the PWM Limit: the count stands still (the overload check's, after 1 s) */
+    axis_set_goal_position(&fw.axis[0], 20000);
+    coc_tick_ms(&fw, 200);
+    CHECK(fw.axis[0].torque_on);
+    CHECK_EQ_INT(fw.axis[0].hw_error, 0);
+    reboot();
+    boot_on();
+    /* a limit cycle across an edge: the count toggles, the drive reverses with it */
+    axis_config_t cfg = fw.axis[0].cfg;
+    cfg.pos_kp = 2000.0f; /* PWM per count: one count saturates the drive */
+    axis_configure(&fw.axis[0], &cfg);
+    axis_set_goal_position(&fw.axis[0], 1);
+    uint8_t ab = ab_of(0);
+    int edges = 0, saturated = 0;
+    for (int k = 0; k < 100; k++) {
+        coc_tick_ms(&fw, 1);
+        int16_t pwm = hal_test_pwm[0];
+        saturated += pwm == fw.axis[0].cfg.pwm_limit || pwm == -fw.axis[0].cfg.pwm_limit;
+        uint8_t next = pwm > 0 ? ab_of(1) : ab_of(0);
+        edges += next != ab;
+        if (next != ab)
+            fw_encoder_edge(&fw, 0, next);
+        ab = next;
+    }
+    CHECK(edges >= 20 && saturated >= 20); /* it cycled, driven hard both ways */
+    CHECK(fw.axis[0].torque_on);
+    CHECK_EQ_INT(fw.axis[0].hw_error & AXIS_HW_ERR_ENCODER, 0);
+}
+
 TEST(safety_control_lost_stops_the_axis_whatever_shutdown_says)
 {
     boot_on();
