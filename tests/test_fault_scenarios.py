@@ -61,3 +61,14 @@ def test_reboot_of_turning_axes_on_the_mega_keeps_their_counts():
     result = scenarios.run_scenario(scenarios.BY_NAME["current-noise"], seed=1,
                                     make=scenarios.avr_board)
     assert result.survived, result.failures
+
+
+@requires_avr()
+def test_reboot_after_a_brownout_recovers_the_mega():
+    """The avr tier: after the brown-out's CPU reset simavr put its external interrupts back to
+    strict level triggering, a low encoder pin then interrupting every cycle, and each REBOOT
+    ended in a watchdog reset (0x40 on every axis); the harness turns that off after every
+    reset as at start: the board comes back with 0x01 on every axis and REBOOT recovers it."""
+    result = scenarios.run_scenario(scenarios.BY_NAME["brownout"], seed=1,
+                                    make=scenarios.avr_board)
+    assert result.survived, result.failures

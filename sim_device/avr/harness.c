@@ -606,6 +606,8 @@ static void cpu_reset_seen(hb_avr_t *b)
 {
     avr_t *avr = b->avr;
     b->active = -1; /* a probe under way measured the program before the reset */
+    for (uint8_t k = 0; k < EXTINT_COUNT; k++) /* (hb_avr_new's: a reset may restore it) */
+        avr_extint_set_strict_lvl_trig(avr, k, 0);
     for (uint32_t k = 0; k < b->map->axes; k++) {
         axis_t *a = &b->ax[k];
         uint32_t lv_a = (a->pin_ab >> 1) & 1u, lv_b = a->pin_ab & 1u;
