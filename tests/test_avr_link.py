@@ -37,13 +37,16 @@ def lost_bytes(b) -> int:
 
 @pytest.mark.parametrize("name", ["mega", "uno"])
 def test_harness_delivers_bytes_one_frame_apart(name):
-    """100 byte times at 1 Mbit/s deliver 100 bytes, one receive interrupt each (simavr's own
-    receiver, 11 bit times a byte and paced by the firmware's reads, would give 90)."""
+    """100 bytes at 1 Mbit/s are all delivered within 105 byte times, one receive interrupt each
+    (simavr's own receiver, 11 bit times a byte and paced by the firmware's reads, would have
+    given ~95 by then). The 5 byte times past the last frame leave room for the interrupt's
+    latency (the USART holds two bytes): the count does not depend on what the firmware ran when
+    the last byte came."""
     with board(name) as b:
         b.probe(0, BOARDS[name].vector_addr("USART0_RX"))
-        b.write(bytes(200))  # zeros: no header, the slave drops them
-        b.run_steps(round(100 * BYTE_S / b.step_s))
-        assert abs(b.probe_stats(0).count - 100) <= 1
+        b.write(bytes(100))  # zeros: no header, the slave drops them
+        b.run_steps(round(105 * BYTE_S / b.step_s))
+        assert b.probe_stats(0).count == 100
         assert b.rx_overruns == 0 and lost_bytes(b) == 0
 
 

@@ -310,6 +310,32 @@ void axis_fault(axis_t *ax, uint8_t bits)
     }
 }
 
+/* A window restarts whenever the drive eases or reverses or the count leaves its two values. */
+void axis_check_dead_channel(axis_t *ax)
+{
+    int32_t pos = ax->present_position;
+    int16_t pwm = ax->present_pwm;
+    int32_t toggle = qdec_delta(pos, ax->dead_last);
+    int32_t from_ref = qdec_delta(pos, ax->dead_ref);
+    int8_t dir = (int8_t)(pwm > 0 ? 1 : (pwm < 0 ? -1 : 0));
+    int16_t mag = (int16_t)(pwm < 0 ? -pwm : pwm);
+    ax->dead_last = pos;
+    bool driven = ax->cfg.pwm_limit > 0 && 2 * (int32_t)mag >= ax->cfg.pwm_limit;
+    if (!driven || dir != ax->dead_dir || from_ref > 1 || from_ref < -1 ||
+        ax->dead_window >= AXIS_DEAD_CHANNEL_WINDOW) {
+        ax->dead_ref = pos;
+        ax->dead_dir = dir;
+        ax->dead_window = 0u;
+        ax->dead_toggles = 0u;
+        return;
+    }
+    ax->dead_window++;
+    if (toggle == 1 || toggle == -1)
+        ax->dead_toggles++;
+    if (ax->dead_toggles >= AXIS_DEAD_CHANNEL_TOGGLES)
+        axis_fault(ax, AXIS_HW_ERR_ENCODER | AXIS_HW_ERR_CONTROL_LOST);
+}
+
 #ifndef FW_PORT_EDGE_GUARD
 /* Encoder errors in a burst: more undecodable transitions in one tick than noise makes, i.e.
  * edges come faster than they are taken (or the signal is garbage): the count no longer follows
@@ -442,34 +468,6 @@ static void axis_check_overload(axis_t *ax, int16_t pwm)
     }
 }
 
-#ifndef FW_PORT_EDGE_GUARD
-/* AXIS_DEAD_CHANNEL_* (axis.h): a window restarts whenever the drive eases or reverses or the
- * count leaves its two values. */
-static void axis_check_dead_channel(axis_t *ax, int16_t pwm)
-{
-    int32_t pos = ax->present_position;
-    int32_t toggle = qdec_delta(pos, ax->dead_last);
-    int32_t from_ref = qdec_delta(pos, ax->dead_ref);
-    int8_t dir = (int8_t)(pwm > 0 ? 1 : (pwm < 0 ? -1 : 0));
-    int16_t mag = (int16_t)(pwm < 0 ? -pwm : pwm);
-    ax->dead_last = pos;
-    bool driven = ax->cfg.pwm_limit > 0 && 2 * (int32_t)mag >= ax->cfg.pwm_limit;
-    if (!driven || dir != ax->dead_dir || from_ref > 1 || from_ref < -1 ||
-        ax->dead_window >= AXIS_DEAD_CHANNEL_WINDOW) {
-        ax->dead_ref = pos;
-        ax->dead_dir = dir;
-        ax->dead_window = 0u;
-        ax->dead_toggles = 0u;
-        return;
-    }
-    ax->dead_window++;
-    if (toggle == 1 || toggle == -1)
-        ax->dead_toggles++;
-    if (ax->dead_toggles >= AXIS_DEAD_CHANNEL_TOGGLES)
-        ax->hw_error |= AXIS_HW_ERR_ENCODER | AXIS_HW_ERR_CONTROL_LOST;
-}
-#endif
-
 /* The tick period in whole us (profile clock, overload time); and the stall speed as travel per
  * tick (round(v) < 2048 is v < 2047.5: Present Velocity rounds half away). */
 static void axis_set_dt(axis_t *ax, float dt_s)
@@ -510,9 +508,6 @@ int16_t axis_tick_c(axis_t *ax, float dt_s)
         int16_t lim = ax->cfg.pwm_limit; /* 0..HAL_PWM_MAX: 16-bit compares */
         pwm = pwm < -lim ? (int16_t)-lim : (pwm > lim ? lim : pwm);
         axis_check_overload(ax, pwm);
-#ifndef FW_PORT_EDGE_GUARD
-        axis_check_dead_channel(ax, pwm);
-#endif
         if ((ax->hw_error & ax->cfg.shutdown_mask) != 0u) {
             ax->torque_on = false;
             pwm = 0;

@@ -52,9 +52,9 @@ enum {
  * half the PWM Limit or more for AXIS_DEAD_CHANNEL_WINDOW ticks, the count within one count of
  * where the window began and toggling by one count in AXIS_DEAD_CHANNEL_TOGGLES of them: ENCODER
  * + CONTROL_LOST (torque off).  A locked rotor's count stands still (the overload check's case);
- * a PID's limit cycle across an edge reverses the drive; a turning shaft's count leaves.  A port
- * with its own edge guard (FW_PORT_EDGE_GUARD: the AVR's encoder ISR) leaves it to that guard,
- * which sees the lone channel's edges (docs/faults.md). */
+ * a PID's limit cycle across an edge reverses the drive; a turning shaft's count leaves.  Run by
+ * fw_control_tick after the ticks, on the tick's outputs, so that every port's tick (the AVR's is
+ * assembly) has it. */
 #define AXIS_DEAD_CHANNEL_WINDOW 16u
 #define AXIS_DEAD_CHANNEL_TOGGLES 4u
 /* Undecodable encoder transitions in one control tick that are taken as a burst (edges faster
@@ -155,12 +155,13 @@ typedef struct axis {
 #endif
 #ifndef FW_PORT_EDGE_GUARD
     uint16_t errors_seen; /* qdec.error_count at the last tick (the burst check, axis.c) */
-    /* the dead-channel check (axis.c): the count at the window's start and at the last tick,
-     * the window's ticks, those in which the count toggled by one, the drive's sign */
+#endif
+    /* the dead-channel check (axis_check_dead_channel): the count at the window's start and at
+     * the last tick, the window's ticks, those in which the count toggled by one, the drive's
+     * sign */
     int32_t dead_ref, dead_last;
     uint8_t dead_window, dead_toggles;
     int8_t dead_dir;
-#endif
 } axis_t;
 
 /* The modes that run the position loop and the profile: Position, Extended Position and
@@ -236,6 +237,9 @@ void axis_clear_errors(axis_t *ax);
  * into Hardware Error Status; one in the Shutdown mask switches torque off and the PWM to 0 at
  * once (the next tick writes it). */
 void axis_fault(axis_t *ax, uint8_t bits);
+
+/* AXIS_DEAD_CHANNEL_*: after the axis' tick, on its Present Position and PWM. */
+void axis_check_dead_channel(axis_t *ax);
 /* Encoder ISR: new A/B levels (bit 1 = A, bit 0 = B). */
 void axis_encoder_edge(axis_t *ax, uint8_t ab);
 /* Control tick: returns the PWM duty to write to the H-bridge.  axis_tick_c is the C form;

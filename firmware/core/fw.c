@@ -535,15 +535,16 @@ void fw_control_tick(fw_t *fw, float dt_s)
         uint16_t *wd_ms = fw->watchdog_ms;
         for (uint8_t k = 0; k < n; k++, t++, ax++, wd_ms++)
             watchdog(fw, k, t, ax, wd_ms, elapsed_ms);
-        ax = fw->axis;
     }
 #ifndef FW_NO_CURRENT_SENSE
     if (fw->sensed != 0)
         sense_currents(fw);
 #endif
     axis_tick_all(fw->axis, n, dt_s);
-    for (uint8_t k = 0; k < n; k++, ax++)
-        hal_pwm_write(k, ax->present_pwm);
+    for (uint8_t k = 0; k < n; k++) {
+        axis_check_dead_channel(&fw->axis[k]);
+        hal_pwm_write(k, fw->axis[k].present_pwm);
+    }
     fw->stale = true;
 #ifndef FW_NO_CAN
     for (uint8_t k = 0; k < fw->n_axes; k++) {
