@@ -35,7 +35,15 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from host import control_table as ct
 from host.dynamixel import protocol as dxl
+from host.enums import AXIS_HW_ERR_CONTROL_LOST as CONTROL_LOST
+from host.enums import AXIS_HW_ERR_ELECTRICAL_SHOCK as BRIDGE
+from host.enums import AXIS_HW_ERR_ENCODER as ENCODER
+from host.enums import AXIS_HW_ERR_INPUT_VOLTAGE as VOLTAGE
+from host.enums import AXIS_HW_ERR_OVERHEATING as OVERHEATING
+from host.enums import AXIS_HW_ERR_OVERLOAD as OVERLOAD
+from host.enums import AXIS_MODE_POSITION as POSITION_MODE
 
 AXES = 3
 IDS = tuple(range(1, AXES + 1))
@@ -55,14 +63,16 @@ SEEDS = 20
 RESYNC_S = 0.012  # past the slave's 10 ms receive timeout (docs/robustness.md)
 ACTING = ("noise", "missed")  # faults whose log says when they first acted
 
-MIN_POSITION, MAX_POSITION, MIN_VOLTAGE, TEMPERATURE_LIMIT = 52, 48, 34, 31
-OPERATING_MODE, TORQUE_ENABLE, LED, HARDWARE_ERROR = 11, 64, 65, 70
-GOAL_POSITION, PRESENT_POSITION = 116, 132
-POSITION_MODE = 3
-CONTROL_LOST, ENCODER, OVERLOAD, OVERHEATING, BRIDGE, VOLTAGE = 0x40, 0x08, 0x20, 0x04, 0x10, 0x01
+MIN_POSITION, MAX_POSITION = ct.MIN_POSITION_LIMIT.address, ct.MAX_POSITION_LIMIT.address
+MIN_VOLTAGE, TEMPERATURE_LIMIT = ct.MIN_VOLTAGE_LIMIT.address, ct.TEMPERATURE_LIMIT.address
+OPERATING_MODE, TORQUE_ENABLE = ct.OPERATING_MODE.address, ct.TORQUE_ENABLE.address
+LED, HARDWARE_ERROR = ct.LED.address, ct.HARDWARE_ERROR_STATUS.address
+GOAL_POSITION, PRESENT_POSITION = ct.GOAL_POSITION.address, ct.PRESENT_POSITION.address
 # items a random READ asks for: (address, size)
-READ_ITEMS = ((0, 2), (7, 1), (11, 1), (64, 1), (70, 1), (84, 2), (112, 4), (124, 2), (128, 4),
-              (132, 4), (144, 2), (146, 1))
+READ_ITEMS = tuple((it.address, it.size) for it in (
+    ct.MODEL_NUMBER, ct.ID, ct.OPERATING_MODE, ct.TORQUE_ENABLE, ct.HARDWARE_ERROR_STATUS,
+    ct.POSITION_P_GAIN, ct.PROFILE_VELOCITY, ct.PRESENT_PWM, ct.PRESENT_VELOCITY,
+    ct.PRESENT_POSITION, ct.PRESENT_INPUT_VOLTAGE, ct.PRESENT_TEMPERATURE))
 
 
 @dataclass(frozen=True)

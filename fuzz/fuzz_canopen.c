@@ -91,9 +91,7 @@ static int restricted_can_id(uint16_t id)
  * has a valid TPDO on it. */
 static int tpdo_can_id(uint16_t id)
 {
-    static const uint8_t cob[CO_N_TPDO] = {CO_VAR_TPDO1_COB_ID, CO_VAR_TPDO2_COB_ID,
-                                           CO_VAR_TPDO3_COB_ID, CO_VAR_TPDO4_COB_ID,
-                                           CO_VAR_TPDO5_COB_ID};
+    static const uint8_t cob[CO_N_TPDO] = CO_PDO_SLOTS(TPDO, COB_ID);
     for (uint8_t k = 0; k < fw.n_axes; k++)
         for (uint8_t i = 0; i < CO_N_TPDO; i++) {
             uint32_t v = fw.can[k].var[cob[i]];

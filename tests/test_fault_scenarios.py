@@ -77,7 +77,7 @@ def test_reboot_after_a_brownout_recovers_the_mega():
 @requires_avr()
 def test_a_dead_encoder_channel_stops_the_megas_axis_too():
     """The dead-channel check runs after every port's tick (the Mega's is assembly): the axis
-    stops within tens of ms (measured 30.3 / 33.0 ms over 3 seeds), where the encoder ISR's guard
+    stops within tens of ms (measured 28.7 / 30.3 ms over 3 seeds), where the encoder ISR's guard
     took 85-218 ms, the shaft 6666 counts out, and some polls went unanswered."""
     result = scenarios.run_scenario(scenarios.BY_NAME["dead"], seed=1, make=scenarios.avr_board)
     assert result.survived, result.failures

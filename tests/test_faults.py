@@ -2,18 +2,33 @@
 one, the schedule applies it in board time, the log says when, the same seed gives the same run,
 and the firmware answers each as the docs' table says."""
 
+import re
 import struct
+from pathlib import Path
 
 import pytest
 from dxl_wire import packet, read, write
 
 from sim_device.board import Board
-from sim_device.faults import parse_fault
+from sim_device.faults import KINDS, parse_fault
 
 PING = packet(1, 0x01)
 TEMPERATURE_LIMIT, OPERATING_MODE, TORQUE_ENABLE, HARDWARE_ERROR = 31, 11, 64, 70
 GOAL_PWM, PRESENT_TEMPERATURE = 100, 146
 OVERHEATING = 0x04
+
+
+def test_the_spec_names_number_the_kinds_as_the_board_does():
+    """sim_device/faults.py's KINDS numbers each --fault kind as csrc/faults.h's sim_fault_kind_t
+    does (its comments start with the spec name): a kind numbered differently would inject
+    another fault than the one asked for."""
+    root = Path(__file__).resolve().parent.parent
+    header = (root / "sim_device" / "csrc" / "faults.h").read_text()
+    enum = header[header.index("typedef enum {"):header.index("} sim_fault_kind_t;")]
+    in_c = re.findall(r"^\s+SIM_FAULT_\w+(?: = 0)?,\s*/\* ([a-z-]+):", enum, re.M)
+    in_py = [name for name, _ in sorted(KINDS.items(), key=lambda kv: kv[1][0])]
+    assert in_c == in_py
+    assert [KINDS[name][0] for name in in_py] == list(range(len(in_py)))
 
 
 @pytest.mark.parametrize("spec, words", [

@@ -90,7 +90,7 @@ def test_an_axis_that_goes_to_its_safe_state_fails_the_session_naming_its_error(
             transport = LockstepTransport(board, baudrate=1_000_000)
             yield DynamixelDevice(DynamixelClient(transport, reply_timeout_s=0.01), ids=[1])
 
-    with pytest.raises(ExperimentError, match=r"ID 1 stopped with Hardware Error Status 0x10 "
+    with pytest.raises(ExperimentError, match=r"ID 1 stopped with Hardware Error 0x10 "
                                               r"\(electrical_shock\)"):
         tune_current(plant_source(motor="seed004"), emulator=bridge_fault)
 

@@ -81,8 +81,8 @@
 #else
 #define AX_CURRENT_SIZE (56 + PID_DT_SLOTS * 13 + 3 + 2 + 2 + 1 + 1)
 #endif
-/* last, the dead-channel check's state (two int32_t, three bytes) */
-#define AX_DEAD_CHANNEL_SIZE (4 + 4 + 1 + 1 + 1)
+/* last, the dead-channel check's state (two uint16_t, three bytes) */
+#define AX_DEAD_CHANNEL_SIZE (2 + 2 + 1 + 1 + 1)
 #define AX_SIZE (AX_POS_PID + 2 * (56 + PID_DT_SLOTS * 13) + 19 + AX_CURRENT_SIZE + \
                  AX_DEAD_CHANNEL_SIZE)
 

@@ -310,18 +310,25 @@ void axis_fault(axis_t *ax, uint8_t bits)
     }
 }
 
-/* A window restarts whenever the drive eases or reverses or the count leaves its two values. */
+/* A window restarts whenever the drive eases or reverses or the count leaves its two values.
+ * Cheap when the drive is below half the PWM Limit, as it is most of the time: it runs on every
+ * axis every tick. */
 void axis_check_dead_channel(axis_t *ax)
 {
-    int32_t pos = ax->present_position;
     int16_t pwm = ax->present_pwm;
-    int32_t toggle = qdec_delta(pos, ax->dead_last);
-    int32_t from_ref = qdec_delta(pos, ax->dead_ref);
-    int8_t dir = (int8_t)(pwm > 0 ? 1 : (pwm < 0 ? -1 : 0));
     int16_t mag = (int16_t)(pwm < 0 ? -pwm : pwm);
+    if (ax->cfg.pwm_limit <= 0 || 2 * mag < ax->cfg.pwm_limit) { /* |PWM| <= 885: no overflow */
+        ax->dead_dir = 0; /* the next driven tick starts a window */
+        return;
+    }
+    /* 16-bit differences (wrapping): the check asks only whether they are within one count,
+     * and on the AVR a 32-bit one costs twice the instructions */
+    uint16_t pos = (uint16_t)ax->present_position;
+    int8_t dir = (int8_t)(pwm > 0 ? 1 : -1);
+    int16_t toggle = (int16_t)(uint16_t)(pos - ax->dead_last);
+    int16_t from_ref = (int16_t)(uint16_t)(pos - ax->dead_ref);
     ax->dead_last = pos;
-    bool driven = ax->cfg.pwm_limit > 0 && 2 * (int32_t)mag >= ax->cfg.pwm_limit;
-    if (!driven || dir != ax->dead_dir || from_ref > 1 || from_ref < -1 ||
+    if (dir != ax->dead_dir || from_ref > 1 || from_ref < -1 ||
         ax->dead_window >= AXIS_DEAD_CHANNEL_WINDOW) {
         ax->dead_ref = pos;
         ax->dead_dir = dir;

@@ -156,10 +156,10 @@ typedef struct axis {
 #ifndef FW_PORT_EDGE_GUARD
     uint16_t errors_seen; /* qdec.error_count at the last tick (the burst check, axis.c) */
 #endif
-    /* the dead-channel check (axis_check_dead_channel): the count at the window's start and at
-     * the last tick, the window's ticks, those in which the count toggled by one, the drive's
-     * sign */
-    int32_t dead_ref, dead_last;
+    /* the dead-channel check (axis_check_dead_channel): the count's low 16 bits at the window's
+     * start and at the last tick (it looks at steps of one count only), the window's ticks,
+     * those in which the count toggled by one, the drive's sign */
+    uint16_t dead_ref, dead_last;
     uint8_t dead_window, dead_toggles;
     int8_t dead_dir;
 } axis_t;

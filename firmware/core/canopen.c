@@ -100,11 +100,7 @@ static const char *const co_strings[CO_N_STRINGS] = {
 #undef OD_ARRAY
 };
 
-/* The PDOs' objects: COB-ID, transmission type (and TPDO inhibit time, event timer) slots, and
- * the slot of the mapping's sub 0 (its entries are the CO_MAP_ENTRIES slots after it). */
-#define CO_PDO_SLOTS(P, WHAT)                                                                     \
-    {CO_VAR_##P##1_##WHAT, CO_VAR_##P##2_##WHAT, CO_VAR_##P##3_##WHAT, CO_VAR_##P##4_##WHAT,      \
-     CO_VAR_##P##5_##WHAT}
+/* The PDOs' objects (CO_PDO_SLOTS, canopen.h). */
 static const uint8_t rpdo_cob[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, COB_ID);
 static const uint8_t rpdo_type[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, TYPE);
 static const uint8_t rpdo_map[CO_N_RPDO] = CO_PDO_SLOTS(RPDO, MAP_N);

@@ -184,6 +184,12 @@ enum {
     CO_N_VARS
 };
 
+/* The slots of the PDOs' objects, PDO 1..5 in order: WHAT = COB_ID, TYPE (and a TPDO's INHIBIT,
+ * EVENT_TIMER), MAP_N (the mapping's sub 0; its entries are the CO_MAP_ENTRIES slots after it). */
+#define CO_PDO_SLOTS(P, WHAT)                                                                     \
+    {CO_VAR_##P##1_##WHAT, CO_VAR_##P##2_##WHAT, CO_VAR_##P##3_##WHAT, CO_VAR_##P##4_##WHAT,      \
+     CO_VAR_##P##5_##WHAT}
+
 typedef struct {
     uint8_t last[8];         /* bytes of the last transmission */
     bool sent;               /* last[] is valid (false: the next chance sends) */

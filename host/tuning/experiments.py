@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from host import control_table as ct
-from host.errors import HilbridgeError, decode_hardware_error
+from host.errors import HilbridgeError, hardware_error_text
 from host.tuning import relay as relay_mod
 from host.tuning.discrete import FirmwareLoop
 from host.tuning.gains import PID, POSITION_GAIN_ITEMS
@@ -235,10 +235,9 @@ class DeviceExperiments:
         record (docs/faults.md): what it recorded after that is the safe state's, not the loop's."""
         status = self._read("HARDWARE_ERROR_STATUS")
         if status:
-            names = ", ".join(decode_hardware_error(status)) or "unknown bits"
             raise ExperimentError(
-                f"ID {self.id} stopped with Hardware Error Status 0x{status:02X} ({names}) during "
-                "the experiment: its record is the safe state's (docs/faults.md); REBOOT clears it"
+                f"ID {self.id} stopped with {hardware_error_text(status)} during the experiment: "
+                "its record is the safe state's (docs/faults.md); REBOOT clears it"
             )
 
     def _response(self, prepare, write, t_end: float, acted, after=None, sample=None):

@@ -18,20 +18,22 @@
 #define SIM_FAULTS_AXES 8u
 #define SIM_FAULT_LOG_CAP 4096u
 
+/* each kind's comment starts with its --fault spec name (sim_device/faults.py KINDS; a test
+ * keeps the two in step) */
 typedef enum {
-    SIM_FAULT_BYTE_LOSS = 0,  /* value: probability a byte is lost, each direction */
-    SIM_FAULT_BIT_FLIP,       /* value: probability a byte arrives with one bit flipped */
-    SIM_FAULT_DELAY,          /* value: delay added to every byte, s, each direction */
-    SIM_FAULT_JITTER,         /* value: a further delay, uniform in [0, value) s (order kept) */
-    SIM_FAULT_ENCODER_NOISE,  /* axis; value: noise pulses per second (Poisson), both channels */
-    SIM_FAULT_ENCODER_DEAD,   /* axis; value: 1 channel A, 2 channel B, stuck at its level */
-    SIM_FAULT_ENCODER_MISSED, /* axis; value: edges/s above which edges are missed */
-    SIM_FAULT_CURRENT_STUCK,  /* axis: the current sense holds the reading it had */
-    SIM_FAULT_CURRENT_NOISE,  /* axis; value: RMS noise on the current sense, A */
-    SIM_FAULT_STALL,          /* axis: the rotor locked */
-    SIM_FAULT_BRIDGE,         /* axis: the H-bridge's outputs off (the winding open), fault line low */
-    SIM_FAULT_SUPPLY,         /* value: the supply, V (a sag; below the board's brown-out: a reset) */
-    SIM_FAULT_AMBIENT,        /* value: the ambient temperature of the motors, deg C */
+    SIM_FAULT_BYTE_LOSS = 0,  /* loss: value: probability a byte is lost, each direction */
+    SIM_FAULT_BIT_FLIP,       /* flip: value: probability a byte arrives with a bit flipped */
+    SIM_FAULT_DELAY,          /* delay: value: delay added to every byte, s, each direction */
+    SIM_FAULT_JITTER,         /* jitter: value: a further delay, uniform in [0, value) s */
+    SIM_FAULT_ENCODER_NOISE,  /* noise: axis; value: pulses a second (Poisson), both channels */
+    SIM_FAULT_ENCODER_DEAD,   /* dead: axis; value: 1 channel A, 2 channel B, stuck at its level */
+    SIM_FAULT_ENCODER_MISSED, /* missed: axis; value: edges/s above which edges are missed */
+    SIM_FAULT_CURRENT_STUCK,  /* current-stuck: axis: the current sense holds its reading */
+    SIM_FAULT_CURRENT_NOISE,  /* current-noise: axis; value: RMS noise on the current sense, A */
+    SIM_FAULT_STALL,          /* stall: axis: the rotor locked */
+    SIM_FAULT_BRIDGE,         /* bridge: axis: the bridge's outputs off (winding open), DIAG low */
+    SIM_FAULT_SUPPLY,         /* supply: value: the supply, V (below the brown-out: a reset) */
+    SIM_FAULT_AMBIENT,        /* ambient: value: the motors' ambient temperature, deg C */
     SIM_FAULT_KINDS
 } sim_fault_kind_t;
 
